@@ -400,21 +400,36 @@ fn run(cli: Cli) -> Result<()> {
             json,
         }) => {
             let mode = safehri::sim::replay::parse_mode(&mode).map_err(anyhow::Error::msg)?;
-            let b = safehri::sim::bench::bench_world(&robot, seconds, mode, solver_iterations)
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let report = safehri::sim::bench::bench_world_with_peer(
+                &robot,
+                seconds,
+                mode,
+                solver_iterations,
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            for b in [&report.run, &report.peer] {
+                println!(
+                    "{} ({}, {} solver iterations): {} ticks at {:.0} Hz in {:.3} s: {:.0} ticks/s, real-time factor {:.1} (monitor {:.0}% of the time); tracking error RMS {:.2e} rad, max {:.2e} rad",
+                    b.robot,
+                    b.mode,
+                    b.solver_iterations,
+                    b.ticks,
+                    1.0 / b.dt,
+                    b.wall_seconds,
+                    b.ticks_per_s,
+                    b.real_time_factor,
+                    100.0 * b.monitor_share,
+                    b.tracking_rms_rad,
+                    b.tracking_max_rad
+                );
+            }
             println!(
-                "{} ({}): {} ticks at {:.0} Hz in {:.3} s: {:.0} ticks/s, real-time factor {:.1} (monitor {:.0}% of the time)",
-                b.robot,
-                b.mode,
-                b.ticks,
-                1.0 / b.dt,
-                b.wall_seconds,
-                b.ticks_per_s,
-                b.real_time_factor,
-                100.0 * b.monitor_share
+                "speed against the kinematic peer in this run: {:.2}",
+                report.speed_vs_peer
             );
             if let Some(path) = json {
-                write_json(&path, &b).with_context(|| format!("writing {}", path.display()))?;
+                write_json(&path, &report)
+                    .with_context(|| format!("writing {}", path.display()))?;
             }
             Ok(())
         }

@@ -39,6 +39,42 @@ pub struct WorldBench {
     pub monitor_share: f64,
     /// Minimum clearance seen (a sanity figure), m.
     pub min_clearance: f64,
+    /// Root-mean-square joint tracking error against the commanded sweep,
+    /// over every joint and tick, rad (what the solver setting costs in
+    /// fidelity).
+    pub tracking_rms_rad: f64,
+    /// Largest joint tracking error over the run, rad.
+    pub tracking_max_rad: f64,
+}
+
+/// `safehri bench world`'s report: the requested run and, side by side in
+/// the same process, the kinematic arm as a peer (same human, path and
+/// monitor, no multibody dynamics), since timings on a shared machine drift.
+#[derive(Clone, Debug, Serialize)]
+pub struct WorldBenchReport {
+    /// The requested run (its fields sit at the top level of the JSON).
+    #[serde(flatten)]
+    pub run: WorldBench,
+    /// The kinematic-arm peer.
+    pub peer: WorldBench,
+    /// The run's ticks per second over the peer's.
+    pub speed_vs_peer: f64,
+}
+
+/// Runs [`bench_world`] as asked, then its kinematic peer.
+pub fn bench_world_with_peer(
+    urdf: &Path,
+    seconds: f64,
+    mode: ArmMode,
+    solver_iterations: usize,
+) -> Result<WorldBenchReport, Box<dyn std::error::Error + Send + Sync>> {
+    let run = bench_world(urdf, seconds, mode, solver_iterations)?;
+    let peer = bench_world(urdf, seconds, ArmMode::Kinematic, solver_iterations)?;
+    Ok(WorldBenchReport {
+        speed_vs_peer: run.ticks_per_s / peer.ticks_per_s,
+        run,
+        peer,
+    })
 }
 
 /// A human walking back and forth 0.5–1.2 m in front of the arm.
@@ -102,8 +138,9 @@ pub fn bench_world(
         solid_humans: false,
         ..Default::default()
     };
-    let q0 = model.neutral();
-    let path = sweep_path(&q0, &model.dof_limits(), seconds);
+    let path = sweep_path(&model.neutral(), &model.dof_limits(), seconds);
+    // Start on the path, so the tracking error measures tracking only.
+    let q0 = path.sample(0.0).0;
     let mut world = World::new(
         &model,
         &q0,
@@ -114,6 +151,7 @@ pub fn bench_world(
     let mut monitor = Monitor::new(&world, SsmParams::default());
     let steps = (seconds / world.config().dt).round() as u64;
     let mut monitor_time = 0.0;
+    let (mut sq_error, mut max_error) = (0.0, 0.0f64);
     let start = Instant::now();
     for _ in 0..steps {
         let (q, qd) = path.sample(world.time() + world.config().dt);
@@ -122,6 +160,11 @@ pub fn bench_world(
         let m0 = Instant::now();
         monitor.observe(&world);
         monitor_time += m0.elapsed().as_secs_f64();
+        for (measured, commanded) in world.joint_positions().iter().zip(&q) {
+            let e = measured - commanded;
+            sq_error += e * e;
+            max_error = max_error.max(e.abs());
+        }
     }
     let wall = start.elapsed().as_secs_f64();
     let sim = world.time();
@@ -140,5 +183,7 @@ pub fn bench_world(
         real_time_factor: sim / wall,
         monitor_share: monitor_time / wall,
         min_clearance: monitor.summary().min_clearance,
+        tracking_rms_rad: (sq_error / (steps.max(1) as usize * q0.len()) as f64).sqrt(),
+        tracking_max_rad: max_error,
     })
 }

@@ -14,6 +14,12 @@
 //! by forward kinematics of the (limit- and velocity-clamped) command; the
 //! human and the table cannot push it. (This avoids Rapier's kinematic
 //! multibody joints, whose limited revolute joints fail on the first step.)
+//!
+//! Rapier computes only the interactions the physics needs: the arm against
+//! the environment, and against humans when they are solid. The arm's own
+//! links never collide in Rapier (the monitor measures self contacts), and
+//! sensor humans interact with nothing there: nothing reads Rapier's
+//! intersection pairs, since the monitor measures robot–human geometry itself.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -23,7 +29,9 @@ use rapier3d::dynamics::{
     JointAxis, MotorModel, MultibodyJointHandle, RigidBodyActivation, RigidBodyBuilder,
     RigidBodyHandle, RigidBodyType,
 };
-use rapier3d::geometry::{ColliderBuilder, ColliderHandle, SharedShape};
+use rapier3d::geometry::{
+    ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode, SharedShape,
+};
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::pipeline::PhysicsWorld;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
@@ -59,7 +67,9 @@ pub struct WorldConfig {
     pub damping: f64,
     /// Whether humans push the arm (solid colliders) in dynamic mode.
     pub solid_humans: bool,
-    /// Rapier constraint-solver iterations per step (default 2).
+    /// Rapier solver iterations (TGS substeps) per step (default 1: at
+    /// 500 Hz one substep tracks the sweep of `bench world` within 0.4 mrad
+    /// RMS, as two do, at three quarters of the cost).
     pub solver_iterations: usize,
 }
 
@@ -73,7 +83,7 @@ impl Default for WorldConfig {
             stiffness: 1.0e4,
             damping: 200.0,
             solid_humans: true,
-            solver_iterations: 2,
+            solver_iterations: 1,
         }
     }
 }
@@ -198,6 +208,27 @@ pub fn to_iso(p: &Pose) -> Isometry3<f64> {
             r.w as f64, r.x as f64, r.y as f64, r.z as f64,
         )),
     )
+}
+
+const ARM_GROUP: Group = Group::GROUP_1;
+const ENV_GROUP: Group = Group::GROUP_2;
+const HUMAN_GROUP: Group = Group::GROUP_3;
+
+/// Collision groups of the arm, the environment and the humans (see the
+/// module docs for which pairs Rapier computes).
+fn collision_groups(solid_humans: bool) -> [InteractionGroups; 3] {
+    let groups = |member, filter| InteractionGroups::new(member, filter, InteractionTestMode::And);
+    let human_filter = if solid_humans { ARM_GROUP } else { Group::NONE };
+    let arm_filter = if solid_humans {
+        ENV_GROUP | HUMAN_GROUP
+    } else {
+        ENV_GROUP
+    };
+    [
+        groups(ARM_GROUP, arm_filter),
+        groups(ENV_GROUP, ARM_GROUP),
+        groups(HUMAN_GROUP, human_filter),
+    ]
 }
 
 fn capsule_pose(c: &Capsule) -> (Isometry3<f64>, f64) {
@@ -332,6 +363,7 @@ impl World {
                 }
             }
         }
+        let [arm_groups, env_groups, human_groups] = collision_groups(config.solid_humans);
         let mut arm_colliders = Vec::new();
         for (li, link) in model.links.iter().enumerate() {
             let Some(body) = link_bodies[li] else {
@@ -341,6 +373,7 @@ impl World {
                 let col = ColliderBuilder::new(c.shape.clone())
                     .position(to_pose(&c.local))
                     .density(0.0)
+                    .collision_groups(arm_groups)
                     .build();
                 let handle = phys
                     .colliders
@@ -369,6 +402,7 @@ impl World {
                 for (ci, c) in link.colliders.iter().enumerate() {
                     let col = ColliderBuilder::new(c.shape.clone())
                         .position(to_pose(&c.local))
+                        .collision_groups(env_groups)
                         .build();
                     let handle = phys
                         .colliders
@@ -404,6 +438,7 @@ impl World {
                 );
                 let col = ColliderBuilder::capsule_y(half as f32, c.radius as f32)
                     .sensor(!config.solid_humans)
+                    .collision_groups(human_groups)
                     .build();
                 let handle = phys
                     .colliders

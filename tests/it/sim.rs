@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::common;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use safehri::motion::Motion;
 use safehri::motion::synth::{SynthAction, SynthScript};
@@ -478,27 +479,54 @@ fn repeated_runs_give_identical_results() {
 #[test]
 fn folding_an_arm_onto_itself_is_a_self_contact() {
     let arm = load(fixture("fold_arm.urdf"));
-    let config = WorldConfig {
-        mode: ArmMode::Kinematic,
-        ..Default::default()
-    };
-    let mut world = World::new(&arm, &[0.0, 0.0], vec![], vec![], config).unwrap();
-    let mut monitor = Monitor::new(&world, SsmParams::default());
-    // Neighbours (l1-l2, l2-l3) are never reported.
-    assert_eq!(monitor.allowed_self_pairs(), 2);
-    let path = JointPath::new(vec![0.0, 1.0], vec![vec![0.0, 0.0], vec![0.0, 2.9]], 2).unwrap();
-    let summary = run_replay(&mut world, &mut monitor, &path, 1.2, None).unwrap();
-    let selfs: Vec<_> = summary
-        .events
-        .iter()
-        .filter(|e| e.kind == ContactKind::SelfContact)
-        .collect();
-    assert_eq!(selfs.len(), 1, "{:?}", summary.events);
-    let mut pair = [selfs[0].a.as_str(), selfs[0].b.as_str()];
-    pair.sort();
-    assert_eq!(pair, ["l1", "l3"]);
-    assert!(selfs[0].open, "the arm stays folded");
-    assert!(summary.min_clearance.is_infinite() && summary.min_clearance_pair.is_none());
+    // In both modes: Rapier does not make the arm collide with itself (the
+    // motors reach the fold), and the monitor reports the contact.
+    for mode in [ArmMode::Kinematic, ArmMode::Dynamic] {
+        let config = WorldConfig {
+            mode,
+            ..Default::default()
+        };
+        let mut world = World::new(&arm, &[0.0, 0.0], vec![], vec![], config).unwrap();
+        let mut monitor = Monitor::new(&world, SsmParams::default());
+        // Neighbours (l1-l2, l2-l3) are never reported.
+        assert_eq!(monitor.allowed_self_pairs(), 2);
+        let path = JointPath::new(vec![0.0, 1.0], vec![vec![0.0, 0.0], vec![0.0, 2.9]], 2).unwrap();
+        let summary = run_replay(&mut world, &mut monitor, &path, 1.2, None).unwrap();
+        let q = world.joint_positions();
+        assert!((q[1] - 2.9).abs() < 0.02, "{mode:?}: folded to {q:?}");
+        let selfs: Vec<_> = summary
+            .events
+            .iter()
+            .filter(|e| e.kind == ContactKind::SelfContact)
+            .collect();
+        assert_eq!(selfs.len(), 1, "{mode:?}: {:?}", summary.events);
+        let mut pair = [selfs[0].a.as_str(), selfs[0].b.as_str()];
+        pair.sort();
+        assert_eq!(pair, ["l1", "l3"]);
+        assert!(selfs[0].open, "the arm stays folded");
+        assert!(summary.min_clearance.is_infinite() && summary.min_clearance_pair.is_none());
+    }
+}
+
+#[test]
+fn bench_world_writes_its_figures_beside_a_kinematic_peer() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("world.json");
+    common::succeed(
+        std::process::Command::new(env!("CARGO_BIN_EXE_safehri"))
+            .current_dir(root())
+            .args(["bench", "world", "--seconds", "0.5", "--json"])
+            .arg(&json),
+    );
+    let v = common::read_json(&json);
+    assert_eq!(v["mode"], "dynamic");
+    assert_eq!(v["ticks"], 250);
+    assert_eq!(v["peer"]["mode"], "kinematic");
+    for key in ["ticks_per_s", "real_time_factor", "speed_vs_peer"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {v}");
+    }
+    // The arm starts on the sweep and follows it closely.
+    assert!(v["tracking_rms_rad"].as_f64().unwrap() < 0.01, "{v}");
 }
 
 #[test]
