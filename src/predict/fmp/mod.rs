@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod config;
 pub mod data;
+pub mod fast_math;
 pub mod inference;
 pub mod masks;
 pub mod model;

@@ -12,6 +12,7 @@
 
 use super::Net;
 use super::config::{COORDS, DYNAMICS, ModelKind, NetConfig};
+use super::fast_math;
 use super::masks::McMasks;
 use super::model::NormStats;
 
@@ -82,12 +83,42 @@ struct Cell {
     hh: Dense,
 }
 
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+/// The GRU update of one row: `h ← n + z (h − n)` from the input and
+/// recurrent projections `gi`, `gh` (`[3H]` each: reset, update, new).
+#[inline(always)]
+fn gru_gates_row(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    let hs = h.len();
+    let (gi_r, rest) = gi.split_at(hs);
+    let (gi_z, gi_n) = rest.split_at(hs);
+    let (gh_r, rest) = gh.split_at(hs);
+    let (gh_z, gh_n) = rest.split_at(hs);
+    for k in 0..hs {
+        let rg = fast_math::sigmoid(gi_r[k] + gh_r[k]);
+        let z = fast_math::sigmoid(gi_z[k] + gh_z[k]);
+        let n = fast_math::tanh(gi_n[k] + rg * gh_n[k]);
+        h[k] = n + z * (h[k] - n);
+    }
 }
 
-fn softplus(x: f32) -> f32 {
-    if x > 20.0 { x } else { x.exp().ln_1p() }
+/// The same loop compiled for AVX2 (8 lanes instead of SSE2's 4).
+///
+/// # Safety
+/// The CPU must support AVX2 (checked by the caller).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gru_gates_row_avx2(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    gru_gates_row(h, gi, gh)
+}
+
+/// [`gru_gates_row`] on the widest vectors the CPU has; the results are the
+/// same either way (element-wise arithmetic, no fused multiply-add).
+fn gru_gates(h: &mut [f32], gi: &[f32], gh: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present.
+        return unsafe { gru_gates_row_avx2(h, gi, gh) };
+    }
+    gru_gates_row(h, gi, gh)
 }
 
 impl Cell {
@@ -110,14 +141,7 @@ impl Cell {
         }
         gh.resize(m * 3 * hs, 0.0);
         self.hh.forward(hm, m, gh);
-        let gate = |((h, gi), gh): ((&mut [f32], &[f32]), &[f32])| {
-            for k in 0..hs {
-                let rg = sigmoid(gi[k] + gh[k]);
-                let z = sigmoid(gi[hs + k] + gh[hs + k]);
-                let n = (gi[2 * hs + k] + rg * gh[2 * hs + k]).tanh();
-                h[k] = n + z * (h[k] - n);
-            }
-        };
+        let gate = |((h, gi), gh): ((&mut [f32], &[f32]), &[f32])| gru_gates(h, gi, gh);
         let h = &mut h[..m * hs];
         if m * hs > PARALLEL_GATE_VALUES && rayon::current_num_threads() > 1 {
             use rayon::prelude::*;
@@ -321,7 +345,7 @@ impl NativeNet {
                 let base = (r * frames + k) * COORDS;
                 for c in 0..COORDS {
                     let v = o[c] * self.v_std[c] + self.v_mean[c];
-                    let s = softplus(o[COORDS + c]) * self.sigma_scale + self.sigma_min;
+                    let s = fast_math::softplus(o[COORDS + c]) * self.sigma_scale + self.sigma_min;
                     let x = x_prev[r * COORDS + c] + v;
                     let a = v - v_prev[r * COORDS + c];
                     mean[base + c] = x;
