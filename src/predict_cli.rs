@@ -825,6 +825,12 @@ pub fn experiment(cmd: ExperimentCommand) -> Result<()> {
                 &table(&r, &horizons_ms, Scored::Oms, None),
                 String::new(),
             )?;
+            // The peer of the OMS rows: a sample picked without looking at σ.
+            add(
+                "FMP+UMD+any sample",
+                &table(&r, &horizons_ms, Scored::AnySample, Some(threshold)),
+                String::new(),
+            )?;
             if !skipped.is_empty() {
                 println!("skipped (missing files): {}", skipped.join(", "));
             }

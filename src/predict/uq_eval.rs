@@ -31,6 +31,10 @@ pub struct WindowRecord {
     pub err_mean: Vec<f64>,
     /// MPJPE (m) of the OMS-selected sample at every predicted frame (σ predictors).
     pub err_oms: Option<Vec<f64>>,
+    /// MPJPE (m) of a sample picked blindly, at every predicted frame: the
+    /// mean over samples of each one's error (more than one sample). The
+    /// peer of `err_oms`: what selecting by σ gains over not looking at it.
+    pub err_any: Option<Vec<f64>>,
     /// D(x_p), m² (more than one sample).
     pub d: Option<f64>,
     /// Predicted trustworthy length T* (frames) of the selected sample.
@@ -123,6 +127,17 @@ fn record(
             .map(|t| p.samples[s.index].frame_error(t, &truth, t))
             .collect()
     });
+    let err_any = (p.len() > 1).then(|| {
+        (0..cfg.predicted)
+            .map(|t| {
+                p.samples
+                    .iter()
+                    .map(|s| s.frame_error(t, &truth, t))
+                    .sum::<f64>()
+                    / p.len() as f64
+            })
+            .collect()
+    });
     let t_real =
         sel.map(|s| oms::real_trustworthy_length(&p.samples[s.index], &truth, cfg.oms.e_max));
     let mut covered = None;
@@ -171,6 +186,7 @@ fn record(
         first_predicted: first,
         err_mean,
         err_oms,
+        err_any,
         d,
         t_star: sel.map(|s| s.trustworthy_frames),
         t_real,
@@ -257,6 +273,8 @@ pub enum Scored {
     Mean,
     /// The OMS-selected sample (FMP+UMD+OMS).
     Oms,
+    /// A blindly picked sample (expected error over the samples).
+    AnySample,
 }
 
 /// MPJPE table of a set of records.
@@ -307,8 +325,8 @@ pub fn table(
                 let k = (h / 40) as usize - 1;
                 let v: Vec<f64> = accepted
                     .iter()
-                    .map(|r| match (scored, &r.err_oms) {
-                        (Scored::Oms, Some(e)) => e[k],
+                    .map(|r| match (scored, &r.err_oms, &r.err_any) {
+                        (Scored::Oms, Some(e), _) | (Scored::AnySample, _, Some(e)) => e[k],
                         _ => r.err_mean[k],
                     })
                     .collect();
@@ -470,6 +488,45 @@ mod tests {
         assert_eq!(auroc(&[1.0, 2.0], &[3.0, 4.0]), Some(0.0));
         assert_eq!(auroc(&[1.0], &[1.0]), Some(0.5));
         assert_eq!(auroc(&[], &[1.0]), None);
+    }
+
+    fn rec(action: &str, mean: f64, oms: f64, any: f64, d: f64) -> WindowRecord {
+        WindowRecord {
+            subject: "S11".into(),
+            action: action.into(),
+            subaction: 1,
+            first_predicted: 50,
+            err_mean: vec![mean; 2],
+            err_oms: Some(vec![oms; 2]),
+            err_any: Some(vec![any; 2]),
+            d: Some(d),
+            t_star: None,
+            t_real: None,
+            covered: None,
+            coords: 0,
+            nll_sum: None,
+            sigma_mean: None,
+        }
+    }
+
+    #[test]
+    fn tables_score_the_chosen_prediction_on_accepted_windows() {
+        let records = [
+            rec("walking", 0.1, 0.2, 0.3, 0.01),
+            rec("walking", 0.3, 0.4, 0.5, 0.5),
+            rec("eating", 0.2, 0.1, 0.4, 0.01),
+        ];
+        let h = [40, 80];
+        let mean = table(&records, &h, Scored::Mean, None);
+        // Per action first (walking 0.2, eating 0.2), then over actions.
+        assert!((mean.mean[0] - 0.2).abs() < 1e-12);
+        let umd = table(&records, &h, Scored::Mean, Some(0.1));
+        assert_eq!(umd.counts[0], ("walking".into(), 2, 1));
+        assert!((umd.mean[1] - 0.15).abs() < 1e-12);
+        let oms = table(&records, &h, Scored::Oms, Some(0.1));
+        assert!((oms.mean[0] - 0.15).abs() < 1e-12);
+        let any = table(&records, &h, Scored::AnySample, Some(0.1));
+        assert!((any.mean[0] - 0.35).abs() < 1e-12);
     }
 
     #[test]
