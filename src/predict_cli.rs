@@ -67,6 +67,10 @@ pub struct TrainArgs {
     /// Gradient clipping: largest L2 norm per parameter (0 = off).
     #[arg(long, default_value_t = 5.0)]
     pub grad_clip: f64,
+    /// β-NLL weighting of the FMP's loss, in [0, 1] (0 = the paper's Eq. 3;
+    /// 0.5 keeps the long horizons' weight in the mean's gradient)
+    #[arg(long, default_value_t = 0.0)]
+    pub beta_nll: f64,
     /// Stride between training windows, frames.
     #[arg(long, default_value_t = 1)]
     pub stride: usize,
@@ -433,6 +437,10 @@ pub fn train(args: TrainArgs) -> Result<()> {
     cfg.lr = args.lr;
     cfg.weight_decay = args.weight_decay;
     cfg.grad_clip = args.grad_clip;
+    if !(0.0..=1.0).contains(&args.beta_nll) {
+        bail!("--beta-nll must be in [0, 1], got {}", args.beta_nll);
+    }
+    cfg.beta_nll = args.beta_nll;
     cfg.stride = args.stride;
     cfg.steps = args.steps;
     cfg.max_minutes = args.max_minutes;

@@ -43,6 +43,10 @@ pub struct TrainingInfo {
     pub weight_decay: f64,
     /// Gradient clipping (per-parameter L2 norm).
     pub grad_clip: f64,
+    /// β of the β-NLL weighting of the loss (0, and absent in older files:
+    /// the paper's Eq. 3).
+    #[serde(default)]
+    pub beta_nll: f64,
     /// Window stride of the training windows, frames.
     pub stride: usize,
     /// Training windows available.

@@ -46,7 +46,9 @@ fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
         let masks = McMasks::for_prediction(&c.net, 0, b.size);
         let mut losses = Vec::new();
         for _ in 0..25 {
-            let (n, l) = train_step(net, &mut optim, &b, &masks, &norm, &c.net, 5e-3, &device);
+            let (n, l) = train_step(
+                net, &mut optim, &b, &masks, &norm, &c.net, 5e-3, 0.0, &device,
+            );
             net = n;
             losses.push(l);
         }
@@ -126,4 +128,45 @@ fn resume_without_a_checkpoint_names_the_file() {
     c.resume = true;
     let err = train(&SyntheticSet, &c).unwrap_err().to_string();
     assert!(err.contains("state.json"), "{err}");
+}
+
+#[test]
+fn beta_nll_weights_each_term_by_sigma_without_changing_eq_3_at_beta_0() {
+    use safehri::predict::fmp::heteroscedastic_loss;
+    let device = Device::flex().autodiff();
+    let t = |v: Vec<f32>| Tensor::<3>::from_data(TensorData::new(v, [1, 1, 2]), &device);
+    let (x, sigma) = ([0.3f32, -0.2], [0.1f32, 0.4]);
+    let nll: Vec<f64> = (0..2)
+        .map(|k| {
+            let (d, s) = (x[k] as f64, sigma[k] as f64);
+            d * d / (2.0 * s * s) + s.ln()
+        })
+        .collect();
+    for (beta, want) in [
+        (0.0, (nll[0] + nll[1]) / 2.0),
+        (0.5, (nll[0] * 0.1 + nll[1] * 0.4) / 2.0),
+    ] {
+        let mean = t(vec![0.0, 0.0]).require_grad();
+        let l = heteroscedastic_loss(mean.clone(), t(sigma.to_vec()), t(x.to_vec()), beta);
+        let got = l.clone().into_scalar::<f32>() as f64;
+        assert!((got - want).abs() < 1e-5, "β {beta}: {got} vs {want}");
+        // The mean's gradient: −(x − x̂)/σ² · w / 2 with w = σ^{2β}.
+        let grads = l.backward();
+        let g = mean
+            .grad(&grads)
+            .unwrap()
+            .into_data()
+            .to_vec::<f32>()
+            .unwrap();
+        for k in 0..2 {
+            let s = sigma[k] as f64;
+            let w = s.powf(2.0 * beta);
+            let want_g = -(x[k] as f64) / (s * s) * w / 2.0;
+            assert!(
+                (g[k] as f64 - want_g).abs() < 1e-4 * want_g.abs().max(1.0),
+                "β {beta}, k {k}: {} vs {want_g}",
+                g[k]
+            );
+        }
+    }
 }

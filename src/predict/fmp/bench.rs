@@ -200,7 +200,9 @@ pub fn bench_train(
     for s in 0..steps.max(1) + 1 {
         let masks = McMasks::for_prediction(&net_cfg, s as u64, batch);
         let t = Instant::now();
-        let (n, _) = train_step(net, &mut optim, &b, &masks, &norm, &net_cfg, 1e-4, &device);
+        let (n, _) = train_step(
+            net, &mut optim, &b, &masks, &norm, &net_cfg, 1e-4, 0.0, &device,
+        );
         net = n;
         if s > 0 {
             times.push(t.elapsed().as_secs_f64());

@@ -138,11 +138,26 @@ impl Net {
 
 /// The paper's heteroscedastic Gaussian loss (its Eq. 3) per coordinate:
 /// mean over frames, joints' coordinates and rows of
-/// `(x - x̂)² / (2σ²) + log σ` (= ½ log σ²). Returns a one-element tensor.
-pub fn heteroscedastic_loss(mean: Tensor<3>, sigma: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
+/// `(x - x̂)² / (2σ²) + log σ` (= ½ log σ²), each term weighted by
+/// `sg(σ^{2β})` (β-NLL, Seitzer et al., ICLR 2022; `sg` stops the gradient).
+/// β = 0 is Eq. 3 exactly. With β > 0 the frames the model is unsure of (the
+/// long horizons) keep their weight in the mean's gradient instead of being
+/// discounted by 1/σ², which is how Eq. 3 trades mean accuracy for σ.
+/// Returns a one-element tensor.
+pub fn heteroscedastic_loss(
+    mean: Tensor<3>,
+    sigma: Tensor<3>,
+    target: Tensor<3>,
+    beta: f64,
+) -> Tensor<1> {
     let d = target - mean;
     let var = sigma.clone() * sigma.clone();
-    ((d.clone() * d) / (var * 2.0) + sigma.log()).mean()
+    let nll = (d.clone() * d) / (var * 2.0) + sigma.clone().log();
+    if beta > 0.0 {
+        (nll * sigma.detach().powf_scalar(2.0 * beta)).mean()
+    } else {
+        nll.mean()
+    }
 }
 
 /// Mean squared error on positions (the Seq2Seq loss).
@@ -151,10 +166,11 @@ pub fn mse_loss(mean: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
     (d.clone() * d).mean()
 }
 
-/// The training loss of a network's output: Eq. 3 for the FMP, MSE otherwise.
-pub fn loss(output: NetOutput, target: Tensor<3>) -> Tensor<1> {
+/// The training loss of a network's output: Eq. 3 (β-weighted, see
+/// [`heteroscedastic_loss`]) for the FMP, MSE otherwise.
+pub fn loss(output: NetOutput, target: Tensor<3>, beta: f64) -> Tensor<1> {
     match output.sigma {
-        Some(s) => heteroscedastic_loss(output.mean, s, target),
+        Some(s) => heteroscedastic_loss(output.mean, s, target, beta),
         None => mse_loss(output.mean, target),
     }
 }

@@ -105,6 +105,8 @@ pub struct TrainConfig {
     pub weight_decay: f64,
     /// Gradient clipping: largest L2 norm of each parameter's gradient.
     pub grad_clip: f64,
+    /// β of the β-NLL weighting of Eq. 3 (0 = the paper's loss exactly).
+    pub beta_nll: f64,
     /// Stride between training windows, frames.
     pub stride: usize,
     /// Optimiser steps (the run stops earlier at `max_minutes`).
@@ -149,6 +151,7 @@ impl TrainConfig {
             lr: 5e-4,
             weight_decay: 1e-4,
             grad_clip: 5.0,
+            beta_nll: 0.0,
             stride: 1,
             steps: 10_000,
             max_minutes: 0.0,
@@ -247,13 +250,14 @@ pub fn train_step(
     norm: &NormStats,
     config: &NetConfig,
     lr: f64,
+    beta_nll: f64,
     device: &Device,
 ) -> (Net, f64) {
     let (obs, fut) = batch_tensors(b, config, device);
     let mt = masks.to_tensors(config, device);
     let nt = norm.to_tensors(config.input_features(), device);
     let out = net.forward(obs, &mt, &nt, config.predicted);
-    let l = loss(out, fut);
+    let l = loss(out, fut, beta_nll);
     let value = l.clone().into_scalar::<f32>() as f64;
     let grads = l.backward();
     let net = match net {
@@ -340,7 +344,8 @@ pub fn validate(
             .into_data()
             .try_to_vec::<f32>()
             .unwrap_or_default();
-        loss_sum += loss(out, fut).into_scalar::<f32>() as f64 * b.size as f64;
+        // The plain Eq. 3 whatever β trained the model: comparable across runs.
+        loss_sum += loss(out, fut, 0.0).into_scalar::<f32>() as f64 * b.size as f64;
         n += b.size;
         for w in 0..b.size {
             for (t, slot) in err_frame.iter_mut().enumerate() {
@@ -548,6 +553,7 @@ pub fn train(source: &dyn MotionSource, config: &TrainConfig) -> Result<TrainRep
             lr: config.lr,
             weight_decay: config.weight_decay,
             grad_clip: config.grad_clip,
+            beta_nll: config.beta_nll,
             stride: config.stride,
             windows: train_refs.len(),
             windows_per_s: 0.0,
@@ -613,7 +619,15 @@ pub fn train(source: &dyn MotionSource, config: &TrainConfig) -> Result<TrainRep
         let refs: Vec<WindowRef> = idx.iter().map(|&i| train_refs[i]).collect();
         let b = batch(&train_seqs, &refs, net_cfg);
         let (n2, value) = train_step(
-            net, &mut optim, &b, &masks, &norm, net_cfg, config.lr, &device,
+            net,
+            &mut optim,
+            &b,
+            &masks,
+            &norm,
+            net_cfg,
+            config.lr,
+            config.beta_nll,
+            &device,
         );
         net = n2;
         if !value.is_finite() {
