@@ -4,12 +4,12 @@
 # even when the machine's speed drifts. One thread per side for the predictor
 # (the like-for-like comparison on a shared 2-core machine).
 #   SAFEHRI_BIN=... PY=/path/to/python-with-torch ROUNDS=3 results/run_benchmarks.sh
-# JSON per run goes to ${BENCH_OUT:-results/bench/rounds}; PyTorch rounds are
+# JSON per run goes to ${BENCH_OUT:-results/bench/rounds-<date>}; PyTorch rounds are
 # skipped (and say so) when $PY cannot import torch.
 set -euo pipefail
 B=${SAFEHRI_BIN:-target/release/safehri}
 PY=${PY:-python3}
-OUT=${BENCH_OUT:-results/bench/rounds}
+OUT=${BENCH_OUT:-results/bench/rounds-$(date +%F)}
 ROUNDS=${ROUNDS:-3}
 mkdir -p "$OUT"
 torch=1

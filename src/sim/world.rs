@@ -68,8 +68,8 @@ pub struct WorldConfig {
     /// Whether humans push the arm (solid colliders) in dynamic mode.
     pub solid_humans: bool,
     /// Rapier solver iterations (TGS substeps) per step (default 1: at
-    /// 500 Hz one substep tracks the sweep of `bench world` within 0.4 mrad
-    /// RMS, as two do, at three quarters of the cost).
+    /// 500 Hz one substep tracks the sweep of `bench world` within 0.42 mrad
+    /// RMS against 0.38 mrad with two, which cost 1.25-1.8 times as much).
     pub solver_iterations: usize,
 }
 
