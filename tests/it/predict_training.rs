@@ -156,7 +156,7 @@ fn beta_nll_weights_each_term_by_sigma_without_changing_eq_3_at_beta_0() {
             .grad(&grads)
             .unwrap()
             .into_data()
-            .to_vec::<f32>()
+            .try_to_vec::<f32>()
             .unwrap();
         for k in 0..2 {
             let s = sigma[k] as f64;
