@@ -172,6 +172,8 @@ pub struct World {
     kin_q: Vec<f64>,
     /// Joint rates in kinematic mode.
     kin_qd: Vec<f64>,
+    /// Joint positions read after the last step (what `fk` is of).
+    measured_q: Vec<f64>,
     fk: FkResult,
     time: f64,
     tick: u64,
@@ -474,6 +476,7 @@ impl World {
             },
             kin_q: q0.clone(),
             kin_qd: vec![0.0; dof],
+            measured_q: q0.clone(),
             fk,
             time: 0.0,
             tick: 0,
@@ -481,6 +484,7 @@ impl World {
         if world.config.mode == ArmMode::Dynamic {
             world.set_multibody_positions(&q0);
         }
+        world.measured_q = world.read_joint_positions();
         world.apply_motors();
         // Make the query structures consistent before the first step.
         world.phys.step();
@@ -560,8 +564,14 @@ impl World {
         Ok(())
     }
 
-    /// Measured joint positions of the independent coordinates.
+    /// Measured joint positions of the independent coordinates (read once
+    /// per step).
     pub fn joint_positions(&self) -> Vec<f64> {
+        self.measured_q.clone()
+    }
+
+    /// Reads the joint positions from the physics (or the kinematic state).
+    fn read_joint_positions(&self) -> Vec<f64> {
         match self.config.mode {
             ArmMode::Kinematic => self.kin_q.clone(),
             ArmMode::Dynamic => {
@@ -648,8 +658,7 @@ impl World {
                 }
             }
             ArmMode::Dynamic => {
-                let measured = self.joint_positions();
-                let tau_g = self.gravity_torques(&measured);
+                let tau_g = self.gravity_torques(&self.measured_q);
                 // Velocity of every joint, followers by their mimic law.
                 let mut qd_all = vec![0.0; self.model.joints.len()];
                 for (ji, j) in self.model.joints.iter().enumerate() {
@@ -717,14 +726,14 @@ impl World {
     }
 
     fn refresh_fk(&mut self) -> Result<(), SimError> {
-        let q = self.joint_positions();
-        if let Some(joint) = q.iter().position(|v| !v.is_finite()) {
+        self.measured_q = self.read_joint_positions();
+        if let Some(joint) = self.measured_q.iter().position(|v| !v.is_finite()) {
             return Err(SimError::Diverged {
                 time: self.time,
                 joint,
             });
         }
-        self.fk = self.kin.forward(&q);
+        self.fk = self.kin.forward(&self.measured_q);
         Ok(())
     }
 
@@ -802,7 +811,7 @@ impl World {
 
     /// Whether the arm's joints are all within their limits (with `tol`).
     pub fn within_limits(&self, tol: f64) -> bool {
-        self.joint_positions()
+        self.measured_q
             .iter()
             .zip(self.model.dof_limits())
             .all(|(q, (lo, hi))| *q >= lo - tol && *q <= hi + tol)
