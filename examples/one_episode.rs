@@ -5,29 +5,22 @@
 //!     cargo run --release --example one_episode [-- scenarios/other.toml]
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
-use safehri::plan::Condition;
-use safehri::scenario::ScenarioSpec;
+use safehri::scenario::{Condition, Episode, ScenarioSpec};
 use safehri::scenario::runner::{EpisodeOptions, RunContext, run_episode};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let file = std::env::args()
         .nth(1)
         .map_or_else(|| PathBuf::from("scenarios/demo.toml"), PathBuf::from);
-    let spec = ScenarioSpec::load(&file)?;
+    let spec = Arc::new(ScenarioSpec::load(&file)?);
     let seed = spec.seeds[0];
     // Human3.6M people are read from $SAFEHRI_DATA or ../shared/data/h36m.
     let context = RunContext::new(None);
     for condition in [Condition::None, Condition::BnnOms] {
-        let m = run_episode(
-            &spec,
-            condition,
-            condition.as_str(),
-            None,
-            seed,
-            &context,
-            &EpisodeOptions::default(),
-        )?;
+        let episode = Episode::new(spec.clone(), condition, seed);
+        let m = run_episode(&episode, &context, &EpisodeOptions::default())?;
         println!(
             "{:<8} collision {:<5} min clearance {:.3} m, goals {}/{}, task time {:.1} s, UMD rejections {}/{}, planning p99 {:.1} ms",
             m.condition,

@@ -147,7 +147,7 @@ struct ReplayArgs {
     package_path: Vec<PathBuf>,
     /// none, stand, synth:ACTION[:SUB] or h36m:SUBJECT/ACTION/SUB.
     #[arg(long, default_value = "stand")]
-    human: safehri::sim::replay::HumanSource,
+    human: safehri::scenario::replay::ReplayHuman,
     /// Human3.6M folder for h36m: humans (default: $SAFEHRI_DATA, else ../shared/data/h36m).
     #[arg(long)]
     data: Option<PathBuf>,
@@ -406,7 +406,7 @@ fn run(cli: Cli) -> Result<()> {
             solver_iterations,
             json,
         }) => {
-            let mode = safehri::sim::replay::parse_mode(&mode).map_err(anyhow::Error::msg)?;
+            let mode = safehri::scenario::replay::parse_mode(&mode).map_err(anyhow::Error::msg)?;
             let report = safehri::sim::bench::bench_world_with_peer(
                 &robot,
                 seconds,
@@ -511,7 +511,7 @@ fn robot_info(urdf: &std::path::Path, json: bool, package_paths: Vec<PathBuf>) -
 }
 
 fn replay(a: ReplayArgs) -> Result<()> {
-    use safehri::sim::replay::{ReplaySpec, parse_mode, parse_path_csv, run};
+    use safehri::scenario::replay::{ReplaySpec, parse_mode, parse_path_csv, run};
     use safehri::sim::{JointPath, Placement, SsmParams, WorldConfig};
     if !(a.hz.is_finite() && a.hz >= 20.0) {
         bail!("--hz must be at least 20, got {}", a.hz);
@@ -815,7 +815,7 @@ fn run_scenario_cli(
     let ctx = safehri::scenario::runner::RunContext::new(data);
     let start = std::time::Instant::now();
     let (episodes, report) =
-        safehri::scenario::batch::run_scenario(&spec, conditions, &ctx, record)
+        safehri::experiment::batch::run_scenario(&spec, conditions, &ctx, record)
             .map_err(anyhow::Error::msg)?;
     println!(
         "{}: {} episodes in {:.1} s\n",

@@ -27,7 +27,7 @@ use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::geometry::{SharedShape, TypedShape};
 
 use crate::robot::urdf::ColliderInfo;
-use crate::sim::human::SEGMENTS;
+use crate::motion::body::SEGMENTS;
 use crate::sim::{Monitor, TickSink, World};
 
 mod replan;

@@ -1,6 +1,7 @@
 //! Experiments across episodes: statistics, suites, reports and regression
 //! checks.
 
+pub mod batch;
 pub mod check;
 pub mod plots;
 pub mod report;

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::stats::{McNemar, RateInterval, mcnemar_exact, wilson_interval};
-use crate::plan::policy::Condition;
+use crate::scenario::Condition;
 use crate::scenario::EpisodeMetrics;
 
 /// Aggregate of one condition's episodes.

@@ -14,7 +14,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::io::write_json;
-use crate::plan::policy::Condition;
+use crate::scenario::condition::Condition;
+pub use crate::scenario::episode::{Episode, EpisodeRunner, episode_path};
 use crate::scenario::{EpisodeMetrics, ScenarioError, ScenarioSpec};
 
 /// A suite file.
@@ -35,43 +36,6 @@ pub struct SuiteSpec {
     /// collision-rate / task-time Pareto front.
     #[serde(default)]
     pub lambda_sweep: Vec<f64>,
-}
-
-/// One episode to run.
-#[derive(Clone, Debug)]
-pub struct Episode {
-    /// The scenario (shared between its episodes).
-    pub scenario: Arc<ScenarioSpec>,
-    /// Condition name (a [`Condition`] name).
-    pub condition: String,
-    /// Label in results: the condition name, or `bnn-oms@lambda=x` in a sweep.
-    pub label: String,
-    /// λ override of a sweep episode.
-    pub lambda: Option<f64>,
-    /// Seed.
-    pub seed: u64,
-}
-
-impl Episode {
-    /// Where the episode's result lives under a suite's output folder.
-    pub fn result_path(&self, out: &Path) -> PathBuf {
-        episode_path(out, &self.scenario.name, &self.label, self.seed)
-    }
-}
-
-/// Where an episode's result lives under a suite's output folder.
-pub fn episode_path(out: &Path, scenario: &str, label: &str, seed: u64) -> PathBuf {
-    out.join("episodes")
-        .join(scenario)
-        .join(label)
-        .join(format!("seed-{seed}.json"))
-}
-
-/// Runs one episode. The scenario runner implements it; tests may use
-/// stand-ins to exercise the suite machinery.
-pub trait EpisodeRunner: Sync {
-    /// Runs `episode` and returns its metrics.
-    fn run(&self, episode: &Episode) -> Result<EpisodeMetrics, String>;
 }
 
 /// `i/n`: this process runs the episodes whose index modulo `n` is `i`.

@@ -1,6 +1,7 @@
 //! Human motion in: the Human3.6M reader and forward kinematics, joint sets,
 //! test protocols and synthetic humans.
 
+pub mod body;
 pub mod dataset;
 pub mod error;
 pub mod expmap;

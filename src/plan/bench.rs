@@ -14,7 +14,8 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 
-use super::policy::{Condition, OmsChoice, Planner, PlannerConfig, PolicyInput, Selection};
+use super::obstacles::HumanForecast;
+use super::planner::{PlanInput, Planner, PlannerConfig};
 use super::{PlanRobot, PlanSource, RobotState};
 use crate::motion::JointSet;
 use crate::motion::synth::{SynthAction, SynthScript};
@@ -149,20 +150,18 @@ pub fn bench_plan(
             samples: vec![future],
             sigma: Some(vec![sigma]),
         };
-        let input = PolicyInput {
-            observed: Some(&observed),
-            prediction: Some(&prediction),
-            selection: Some(Selection {
-                accepted: true,
-                chosen: OmsChoice {
-                    index: 0,
-                    trustworthy_frames: trusted,
-                },
-            }),
-            truth: None,
+        // What `bnn-oms` hands the planner for an accepted observation: the
+        // sample's capsules over T*, and the current pose held for the fallback.
+        let input = PlanInput {
+            forecasts: HumanForecast::from_prediction(&observed, &prediction, 0, trusted)
+                .map(|f| vec![f])
+                .map_err(|e| crate::plan::NoForecast::Failed(e.to_string())),
+            fallback: HumanForecast::last_pose(&observed)
+                .and_then(|pose| HumanForecast::holding(pose, k))
+                .map(|f| vec![f]),
         };
         let t0 = Instant::now();
-        let out = planner.plan(Condition::BnnOms, &state, &goal, &input);
+        let out = planner.plan(&state, &goal, &input);
         totals.push(t0.elapsed().as_secs_f64() * 1e3);
         chomps.push(out.chomp_ms);
         qps.push(out.qp_ms);

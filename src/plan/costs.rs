@@ -15,7 +15,7 @@ use nalgebra::{Point3, Vector3};
 use super::geometry::{CapsuleDistance, capsule_distance};
 use super::obstacles::PredictedObstacles;
 use crate::robot::ProxyState;
-use crate::sim::human::Capsule;
+use crate::motion::body::Capsule;
 
 /// The fixed data of a trajectory optimisation.
 #[derive(Clone, Debug)]

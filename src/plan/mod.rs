@@ -1,13 +1,13 @@
 //! The σ-aware planner: predicted obstacles ([`obstacles`]), named cost terms
 //! ([`costs`]), CHOMP ([`chomp`]), the Clarabel sequential-QP refinement
-//! ([`qp`]) and the experiment's condition policies ([`policy`]).
+//! ([`qp`]) and the [`planner`] that composes them, with its fallbacks.
 //!
 //! A plan is a joint trajectory of `K` waypoints after the current state,
 //! one per predicted human frame (25 Hz; `K = 50` covers 2 s), so waypoint
 //! `k` is compared with the human's capsules predicted for time `k · dt`.
-//! The planner is a composition: CHOMP minimises the [`costs::CostSet`] a
-//! policy chose (smoothness + goal, plus the obstacle term when the
-//! condition sees the human), then the QP enforces the constraints
+//! The planner is a composition: CHOMP minimises a [`costs::CostSet`]
+//! (smoothness + goal, plus the obstacle term when there are forecasts to
+//! avoid), then the QP enforces the constraints
 //! (clearance, limits, the current state) around CHOMP's result. A condition
 //! is a different composition or a different obstacle set, never a copy of
 //! the planner.
@@ -21,7 +21,7 @@ pub mod chomp;
 pub mod costs;
 pub mod geometry;
 pub mod obstacles;
-pub mod policy;
+pub mod planner;
 pub mod qp;
 
 use nalgebra::Isometry3;
@@ -31,7 +31,7 @@ use crate::robot::{Kinematics, Proxy, ProxyState, RobotModel, compute_proxies};
 pub use chomp::{ChompConfig, ChompReport};
 pub use costs::{CostSet, GoalCost, ObstacleCost, Smoothness};
 pub use obstacles::{HumanForecast, ObstacleConfig, PastTrust, PredictedObstacles};
-pub use policy::{Condition, Fallback, OmsChoice, Planner, PlannerConfig, PolicyInput, Selection};
+pub use planner::{CostWeights, Fallback, NoForecast, PlanInput, PlanOutcome, Planner, PlannerConfig};
 pub use qp::{QpConfig, QpOutcome, QpReport};
 
 /// The planner's time step: one waypoint per predicted human frame, s.
@@ -41,8 +41,8 @@ pub const DT: f64 = 1.0 / crate::motion::FPS;
 pub const DEFAULT_WAYPOINTS: usize = 50;
 
 /// What went wrong while planning. Bad inputs name the input and the
-/// problem; none of these reaches the motors (the policy falls back).
-#[derive(Debug, thiserror::Error)]
+/// problem; none of these reaches the motors (the planner falls back).
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum PlanError {
     /// An input has the wrong shape (joint count, frame count, dof).
     #[error("planner input {what}: {problem}")]

@@ -8,6 +8,7 @@ pub mod fmp;
 pub mod model_file;
 pub mod oms;
 pub mod registry;
+pub mod selector;
 pub mod seq2seq;
 pub mod umd;
 pub mod uq_eval;
@@ -17,6 +18,7 @@ use nalgebra::Vector3;
 use crate::motion::{JointSet, Motion};
 
 pub use baselines::{ConstantVelocity, ZeroVelocity};
+pub use selector::{Selection, Selector};
 pub use registry::predictor_from_spec;
 
 /// What a caller asks of a predictor.

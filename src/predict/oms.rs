@@ -58,7 +58,7 @@ impl Default for OmsConfig {
 
 /// What the OMS chose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub struct Selection {
+pub struct OmsPick {
     /// i*, the selected sample.
     pub index: usize,
     /// T*, its trustworthy length in frames (0..=predicted).
@@ -89,7 +89,7 @@ pub fn trustworthy_length(frame_sigmas: &[f64], config: &OmsConfig) -> usize {
 
 /// i* = argmin over samples of the summed σ (ties: the lowest index), with
 /// its T*. `None` for a prediction without σ.
-pub fn select(prediction: &Prediction, config: &OmsConfig) -> Option<Selection> {
+pub fn select(prediction: &Prediction, config: &OmsConfig) -> Option<OmsPick> {
     let sigma = prediction.sigma.as_ref()?;
     let joints = prediction.samples.first()?.joints();
     let sums: Vec<f64> = sigma
@@ -105,7 +105,7 @@ pub fn select(prediction: &Prediction, config: &OmsConfig) -> Option<Selection> 
         &frame_sigmas(&sigma[index], joints, config.reduction),
         config,
     );
-    Some(Selection {
+    Some(OmsPick {
         index,
         trustworthy_frames: t,
     })

@@ -14,7 +14,7 @@
 use nalgebra::Vector3;
 
 use super::{RecordError, Recorder, arr};
-use crate::plan::policy::Selection;
+use crate::predict::Selection;
 use crate::predict::Prediction;
 use crate::sim::World;
 
@@ -70,11 +70,11 @@ impl Recorder {
             )?;
             if let (Some(sel), Some(sigma)) = (r.selection, p.sigma.as_ref())
                 && let (Some(m), Some(s)) =
-                    (p.samples.get(sel.chosen.index), sigma.get(sel.chosen.index))
+                    (p.samples.get(sel.pick.index), sigma.get(sel.pick.index))
             {
                 let mut centres = Vec::new();
                 let mut radii = Vec::new();
-                for f in (0..sel.chosen.trustworthy_frames.min(m.frames())).step_by(5) {
+                for f in (0..sel.pick.trustworthy_frames.min(m.frames())).step_by(5) {
                     for j in 0..m.joints() {
                         centres.push(arr(&m.frame(f)[j]));
                         let sd = s[f * m.joints() + j];
@@ -93,7 +93,7 @@ impl Recorder {
         if let Some(sel) = r.selection {
             self.send(
                 "plan/t_star_s",
-                &rerun::Scalars::new([sel.chosen.trustworthy_frames as f64 / crate::motion::FPS]),
+                &rerun::Scalars::new([sel.pick.trustworthy_frames as f64 / crate::motion::FPS]),
                 false,
             )?;
             self.send(

@@ -3,6 +3,7 @@
 //!
 //! [`RobotInfo`] is the summary `safehri robot info` prints.
 
+pub mod ik;
 pub mod kinematics;
 pub mod proxies;
 pub mod urdf;

@@ -1,10 +1,25 @@
-//! Scenarios: the files that describe an experiment, the metrics of an
-//! episode and the runner that produces them.
+//! Scenarios: the files that describe an experiment, what each condition
+//! is, the episode runner and the metrics it produces.
+//!
+//! The runner ([`runner`]) reads like the loop of DESIGN.md; its stages
+//! live beside it: the scene ([`scene`]), the sensor ([`observer`]), the
+//! conditions ([`condition`]), the task ([`task`]) and the tally of the
+//! metrics ([`tally`]).
 
-pub mod batch;
+pub mod condition;
+pub mod episode;
+pub mod error;
 pub mod metrics;
+pub mod observer;
+pub mod replay;
 pub mod runner;
+pub mod scene;
 pub mod spec;
+pub mod tally;
+pub mod task;
 
+pub use condition::Condition;
+pub use episode::{Episode, EpisodeRunner};
+pub use error::RunError;
 pub use metrics::{EpisodeMetrics, Latency};
 pub use spec::{ScenarioError, ScenarioSpec};

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::motion::synth::SynthScript;
-use crate::plan::policy::Condition;
+use super::condition::Condition;
 
 /// The condition names a scenario may list, in report order (the names of
 /// [`Condition::ALL`]).

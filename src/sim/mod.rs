@@ -1,5 +1,6 @@
 //! Simulation: the Rapier world with the arm, kinematic humans and static
-//! objects ([`world`]), the human body model and replay ([`human`]), the
+//! objects ([`world`]), the replayed people ([`human`]; their body model is
+//! [`crate::motion::body`]), the
 //! safety monitor ([`monitor`]) and ISO/TS 15066 speed and separation
 //! monitoring ([`ssm`]).
 //!
@@ -10,7 +11,6 @@
 pub mod bench;
 pub mod human;
 pub mod monitor;
-pub mod replay;
 pub mod ssm;
 pub mod world;
 

@@ -18,7 +18,7 @@ use rapier3d::parry::query;
 use rapier3d::parry::shape::Capsule as ParryCapsule;
 use serde::Serialize;
 
-use super::human::SEGMENTS;
+use crate::motion::body::SEGMENTS;
 use super::ssm::{SsmParams, SsmState};
 use super::world::World;
 
@@ -511,7 +511,7 @@ impl Monitor {
 fn exact(
     world: &World,
     handle: rapier3d::geometry::ColliderHandle,
-    cap: &super::human::Capsule,
+    cap: &crate::motion::body::Capsule,
     best: f64,
 ) -> Option<query::Contact> {
     let shape = ParryCapsule::new(pt(&cap.a), pt(&cap.b), cap.radius as f32);
@@ -528,7 +528,7 @@ fn exact(
 
 /// Speed of segment `si` from the 17 joint velocities (the faster end).
 fn segment_speed(vel: &[Vector3<f64>; 17], si: usize) -> f64 {
-    use super::human::SegmentEnds;
+    use crate::motion::body::SegmentEnds;
     match SEGMENTS[si].ends {
         SegmentEnds::Bone(i, j) => vel[i].norm().max(vel[j].norm()),
         SegmentEnds::Hand { wrist, .. } => vel[wrist].norm(),

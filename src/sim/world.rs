@@ -36,7 +36,8 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::pipeline::PhysicsWorld;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use super::human::{Capsule, HumanReplay, SEGMENTS};
+use super::human::HumanReplay;
+use crate::motion::body::{Capsule, SEGMENTS};
 use crate::robot::urdf::{JointKind, RobotModel};
 use crate::robot::{FkResult, Kinematics};
 

@@ -2,6 +2,7 @@
 //! moving obstacles, limits, the QP's repair, fallbacks and finite commands.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -15,12 +16,14 @@ use safehri::plan::qp::{
     QpConfig, QpOutcome, default_constraints, limit_violation, min_clearance, refine,
 };
 use safehri::plan::{
-    Condition, DT, Fallback, MotorGuard, OmsChoice, PlanRobot, PlanSource, Planner, PlannerConfig,
-    PolicyInput, PredictedObstacles, RobotState, Selection,
+    DEFAULT_WAYPOINTS, DT, Fallback, MotorGuard, PlanInput, PlanRobot, PlanSource, Planner,
+    PlannerConfig, PredictedObstacles, RobotState,
 };
-use safehri::predict::Prediction;
+use safehri::predict::oms::OmsConfig;
+use safehri::predict::{PredictError, PredictRequest, Prediction, Predictor, Selector};
+use safehri::scenario::condition::{Condition, Forecaster};
 use safehri::robot::{LoadOptions, load_urdf};
-use safehri::sim::human::{Capsule, capsules};
+use safehri::motion::body::{Capsule, capsules};
 
 fn panda() -> PlanRobot {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/panda_like.urdf");
@@ -401,12 +404,9 @@ fn closed_loop(robot: &PlanRobot, condition: Condition, human: &Motion, seconds:
         if step % replan == 0 {
             let observed = human.slice(f - 9..f + 1);
             let truth = human.slice(f + 1..(f + 1 + k).min(human.frames()));
-            let input = PolicyInput {
-                observed: Some(&observed),
-                truth: Some(&truth),
-                ..Default::default()
-            };
-            let out = planner.plan(condition, &state, &b, &input);
+            let fallback = planner.config().fallback;
+            let input = condition_input(condition, &observed, None, Some(&truth), true, fallback);
+            let out = planner.plan(&state, &b, &input);
             if std::env::var_os("SAFEHRI_PLAN_DEBUG").is_some() {
                 eprintln!(
                     "{condition} t={:.2} q0={:.2} {:?} {:?} clear {:?} chomp {:?}",
@@ -451,7 +451,7 @@ fn a_moving_obstacle_crossing_the_path_is_avoided_when_predicted_and_hit_by_none
         qd: vec![0.0; 7],
         time: 0.0,
     };
-    let nominal = planner.plan(Condition::None, &state, &b, &PolicyInput::default());
+    let nominal = planner.plan(&state, &b, &PlanInput::blind());
     let k_mid = nominal
         .plan
         .q
@@ -532,13 +532,6 @@ fn nan_and_infinity_never_reach_the_motors() {
         qd: vec![0.0; 7],
         time: 0.0,
     };
-    let sel = Selection {
-        accepted: true,
-        chosen: OmsChoice {
-            index: 0,
-            trustworthy_frames: 20,
-        },
-    };
     let mut guard = MotorGuard::new(&a);
     let check = |plan: &safehri::plan::Plan, guard: &mut MotorGuard| {
         assert!(plan.is_finite());
@@ -548,13 +541,9 @@ fn nan_and_infinity_never_reach_the_motors() {
         }
     };
     for condition in [Condition::BnnOms, Condition::BnnMean, Condition::Seq2seq] {
-        let input = PolicyInput {
-            observed: Some(&observed),
-            prediction: Some(&prediction),
-            selection: Some(sel),
-            truth: None,
-        };
-        let out = planner.plan(condition, &state, &b, &input);
+        let fallback = planner.config().fallback;
+        let input = condition_input(condition, &observed, Some(&prediction), None, true, fallback);
+        let out = planner.plan(&state, &b, &input);
         assert!(
             out.fallback_reason.is_some(),
             "{condition}: a NaN prediction must trigger the fallback"
@@ -567,28 +556,19 @@ fn nan_and_infinity_never_reach_the_motors() {
         qd: vec![0.0; 7],
         time: 0.1,
     };
-    let input = PolicyInput {
-        observed: Some(&observed),
-        ..Default::default()
-    };
-    let out = planner.plan(Condition::Reactive, &bad_state, &b, &input);
+    let fallback = planner.config().fallback;
+    let input = condition_input(Condition::Reactive, &observed, None, None, true, fallback);
+    let out = planner.plan(&bad_state, &b, &input);
     assert_eq!(out.plan.source, PlanSource::ProtectiveStop);
     check(&out.plan, &mut guard);
-    let out = planner.plan(Condition::Reactive, &state, &[f64::NAN; 7], &input);
+    let out = planner.plan(&state, &[f64::NAN; 7], &input);
     assert_eq!(out.plan.source, PlanSource::ProtectiveStop);
     check(&out.plan, &mut guard);
     let mut obs = observed.positions().to_vec();
     obs[17 * 9].z = f64::NEG_INFINITY;
     let inf_obs = Motion::new(17, obs);
-    let out = planner.plan(
-        Condition::Reactive,
-        &state,
-        &b,
-        &PolicyInput {
-            observed: Some(&inf_obs),
-            ..Default::default()
-        },
-    );
+    let input = condition_input(Condition::Reactive, &inf_obs, None, None, true, fallback);
+    let out = planner.plan(&state, &b, &input);
     assert!(out.fallback_reason.is_some());
     check(&out.plan, &mut guard);
     // The guard itself.
@@ -604,23 +584,15 @@ fn a_umd_rejection_triggers_the_configured_fallback() {
     let (a, b) = start_goal();
     let observed = standing(1.5, 0.0, 10);
     let future = standing(1.5, 0.0, 50);
-    let prediction = Prediction::deterministic(future);
+    // A σ small enough that T* covers the whole horizon.
+    let prediction = Prediction {
+        sigma: Some(vec![vec![Vector3::new(1e-4, 1e-4, 1e-4); 50 * 17]]),
+        ..Prediction::deterministic(future)
+    };
     let state = RobotState {
         q: a.clone(),
         qd: vec![0.0; 7],
         time: 0.0,
-    };
-    let input = PolicyInput {
-        observed: Some(&observed),
-        prediction: Some(&prediction),
-        selection: Some(Selection {
-            accepted: false,
-            chosen: OmsChoice {
-                index: 0,
-                trustworthy_frames: 50,
-            },
-        }),
-        truth: None,
     };
     for (fallback, source) in [
         (Fallback::ProtectiveStop, PlanSource::ProtectiveStop),
@@ -639,7 +611,8 @@ fn a_umd_rejection_triggers_the_configured_fallback() {
             ..Default::default()
         };
         let mut planner = Planner::new(robot.clone(), config).unwrap();
-        let out = planner.plan(Condition::BnnOms, &state, &b, &input);
+        let rejected = condition_input(Condition::BnnOms, &observed, Some(&prediction), None, false, fallback);
+        let out = planner.plan(&state, &b, &rejected);
         assert!(out.umd_rejected);
         assert_eq!(
             out.plan.source, source,
@@ -655,17 +628,8 @@ fn a_umd_rejection_triggers_the_configured_fallback() {
             }
         }
         // Accepted: the primary plan.
-        let accepted = PolicyInput {
-            selection: Some(Selection {
-                accepted: true,
-                chosen: OmsChoice {
-                    index: 0,
-                    trustworthy_frames: 50,
-                },
-            }),
-            ..input
-        };
-        let out = planner.plan(Condition::BnnOms, &state, &b, &accepted);
+        let accepted = condition_input(Condition::BnnOms, &observed, Some(&prediction), None, true, fallback);
+        let out = planner.plan(&state, &b, &accepted);
         assert!(!out.umd_rejected);
         assert_eq!(
             out.plan.source,
@@ -693,9 +657,48 @@ fn conditions_parse_and_missing_inputs_are_errors() {
     }
     let err = "bnn".parse::<Condition>().unwrap_err();
     assert!(err.contains("bnn-oms"), "{err}");
-    let planner = Planner::new(panda(), PlannerConfig::default()).unwrap();
-    let e = planner
-        .forecast(Condition::Oracle, &PolicyInput::default())
-        .unwrap_err();
-    assert!(e.to_string().contains("oracle"), "{e}");
+    // A learned condition without its model is an error naming it.
+    let observed = standing(1.2, 0.0, 10);
+    let forecaster = Forecaster::new(Condition::BnnOms, None, 8, None, 50, Fallback::default());
+    let e = forecaster
+        .forecast(Some(&observed), |_| observed.clone(), 0)
+        .err()
+        .expect("bnn-oms without a model");
+    assert!(e.to_string().contains("bnn-oms"), "{e}");
+}
+
+/// A predictor that returns a fixed prediction (a stand-in for a learned model).
+struct Fixed(Prediction);
+
+impl Predictor for Fixed {
+    fn name(&self) -> String {
+        "fixed".into()
+    }
+    fn predict(&self, _: &Motion, _: &PredictRequest) -> Result<Prediction, PredictError> {
+        Ok(self.0.clone())
+    }
+}
+
+/// What `condition` hands the planner for `observed`: `prediction` stands
+/// in for its learned model, the UMD accepts (`accept`) or rejects
+/// everything, `truth` is the oracle's future.
+fn condition_input(
+    condition: Condition,
+    observed: &Motion,
+    prediction: Option<&Prediction>,
+    truth: Option<&Motion>,
+    accept: bool,
+    fallback: Fallback,
+) -> PlanInput {
+    let model = prediction.map(|p| Arc::new(Fixed(p.clone())) as Arc<dyn Predictor>);
+    let selector = Selector {
+        umd_threshold: if accept { f64::INFINITY } else { f64::NEG_INFINITY },
+        oms: OmsConfig::default(),
+    };
+    let forecaster = Forecaster::new(condition, model, 1, Some(selector), DEFAULT_WAYPOINTS, fallback);
+    let future = |_| truth.cloned().unwrap_or_else(|| observed.clone());
+    forecaster
+        .forecast(Some(observed), future, 0)
+        .unwrap_or_else(|e| panic!("{condition}: {e}"))
+        .input
 }

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use safehri::sim::replay::{HumanSource, ReplaySpec, run};
+use safehri::scenario::replay::{ReplayHuman, ReplaySpec, run};
 use safehri::sim::{ArmMode, JointPath, Placement, SsmParams, WorldConfig};
 
 fn root() -> PathBuf {
@@ -56,7 +56,7 @@ fn a_recording_reads_back_with_the_python_sdk() {
     let spec = ReplaySpec {
         robot: root().join("tests/fixtures/urdf/swing_arm.urdf"),
         package_paths: vec![],
-        human: HumanSource::Stand,
+        human: ReplayHuman::Stand,
         data: None,
         placement: Placement {
             x: 0.6,

@@ -3,9 +3,10 @@
 
 use std::path::PathBuf;
 
-use safehri::plan::Condition;
+use std::sync::Arc;
+
 use safehri::scenario::runner::{EpisodeOptions, RunContext, run_episode};
-use safehri::scenario::{EpisodeMetrics, ScenarioSpec};
+use safehri::scenario::{Condition, Episode, EpisodeMetrics, ScenarioSpec};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -28,15 +29,8 @@ fn episode(
     seed: u64,
     options: &EpisodeOptions,
 ) -> EpisodeMetrics {
-    run_episode(
-        spec,
-        c,
-        c.as_str(),
-        None,
-        seed,
-        &RunContext::new(None),
-        options,
-    )
+    let e = Episode::new(Arc::new(spec.clone()), c, seed);
+    run_episode(&e, &RunContext::new(None), options)
     .unwrap_or_else(|e| panic!("{c}: {e}"))
 }
 
@@ -110,15 +104,8 @@ fn the_recording_shows_what_each_replan_decided() {
 
 /// The error of an episode that must not start.
 fn setup_error(spec: &ScenarioSpec, c: Condition) -> String {
-    run_episode(
-        spec,
-        c,
-        c.as_str(),
-        None,
-        1,
-        &RunContext::new(None),
-        &EpisodeOptions::default(),
-    )
+    let e = Episode::new(Arc::new(spec.clone()), c, 1);
+    run_episode(&e, &RunContext::new(None), &EpisodeOptions::default())
     .unwrap_err()
     .to_string()
 }

@@ -7,8 +7,8 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use safehri::motion::Motion;
 use safehri::motion::synth::{SynthAction, SynthScript};
 use safehri::robot::{LoadOptions, RobotModel, load_urdf};
-use safehri::sim::human::{SEGMENTS, SegmentEnds, capsules};
-use safehri::sim::replay::{HumanSource, ReplaySpec, build_world, run};
+use safehri::motion::body::{SEGMENTS, SegmentEnds, capsules};
+use safehri::scenario::replay::{ReplayHuman, ReplaySpec, build_world, run};
 use safehri::sim::ssm::protective_distance;
 use safehri::sim::{
     ArmMode, ContactKind, HumanReplay, JointPath, Monitor, Placement, SsmParams, World,
@@ -52,7 +52,7 @@ fn point_segment(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
 
 /// Independent clearance between the swing arm's capsule at angle `theta`
 /// and a set of human capsules: dense sampling of the arm's axis.
-fn swing_clearance(theta: f64, caps: &[safehri::sim::human::Capsule; 15]) -> (f64, usize) {
+fn swing_clearance(theta: f64, caps: &[safehri::motion::body::Capsule; 15]) -> (f64, usize) {
     let u = Vector3::new(theta.cos(), theta.sin(), 0.0);
     let mut best = (f64::INFINITY, 0);
     for k in 0..=3000 {
@@ -431,10 +431,7 @@ fn walking_spec() -> ReplaySpec {
     ReplaySpec {
         robot: root().join("robots/panda_like.urdf"),
         package_paths: vec![],
-        human: HumanSource::Synthetic {
-            action: "synth-walking".into(),
-            subaction: 1,
-        },
+        human: "synth:synth-walking:1".parse::<ReplayHuman>().unwrap(),
         data: None,
         placement: Placement {
             x: -1.5,

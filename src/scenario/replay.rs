@@ -1,79 +1,81 @@
-//! `safehri replay`: a human replay beside the arm, the arm holding still or
+//! `safehri replay`: a person beside the arm, the arm holding still or
 //! following a scripted joint path, with collisions and minimum clearance
-//! reported and an optional Rerun recording. Usable before the planner
-//! exists.
+//! reported and an optional Rerun recording; no planner, no predictor.
+//! People are loaded as scenarios load them.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use super::human::{HumanReplay, Placement};
-use super::monitor::{Monitor, MonitorSummary};
-use super::ssm::SsmParams;
-use super::world::{ArmMode, JointPath, World, WorldConfig};
-use super::{TickSink, run_replay};
-use crate::motion::dataset::H36mFolder;
+use super::scene::source_motion;
+use super::spec::{HumanSource, HumanSpec, PlacementSpec};
 use crate::motion::synth::{SynthAction, SynthScript, SyntheticSet};
-use crate::motion::{FrameConvention, Motion, MotionSource};
+use crate::motion::{Motion, MotionSource};
 use crate::record::Recorder;
 use crate::robot::{LoadOptions, RobotModel, load_urdf};
+use crate::sim::{
+    ArmMode, HumanReplay, JointPath, Monitor, MonitorSummary, Placement, SsmParams, TickSink,
+    World, WorldConfig, run_replay,
+};
 
-/// Where the human's motion comes from.
+/// The person of a replay, from its `--human` spelling: `none`, `stand`
+/// (standing with a small sway for the whole replay),
+/// `synth:ACTION[:SUB]` (the built-in synthetic set) or
+/// `h36m:SUBJECT/ACTION/SUB` (Human3.6M, global convention, stood on the
+/// floor). The person is a scenario's [`HumanSpec`], loaded as a scenario
+/// loads it.
 #[derive(Clone, Debug, PartialEq)]
-pub enum HumanSource {
+pub enum ReplayHuman {
     /// No human.
     None,
-    /// A person standing still (with a small sway) for the whole episode.
+    /// A person standing still (with a small sway) for the whole replay.
     Stand,
-    /// A sequence of the built-in synthetic set: `synth:ACTION[:SUB]`.
-    Synthetic {
-        /// Action name (e.g. `synth-walking`).
-        action: String,
-        /// Subaction (1 or 2).
-        subaction: u32,
-    },
-    /// A Human3.6M sequence in the global convention: `h36m:SUBJECT/ACTION/SUB`.
-    H36m {
-        /// Subject folder (e.g. `S11`).
-        subject: String,
-        /// Action.
-        action: String,
-        /// Subaction.
-        subaction: u32,
-    },
+    /// A person as a scenario describes one.
+    Person(Box<HumanSpec>),
 }
 
-impl std::str::FromStr for HumanSource {
+fn person(source: HumanSource, subject: Option<&str>, action: &str, subaction: u32) -> ReplayHuman {
+    ReplayHuman::Person(Box::new(HumanSpec {
+        source,
+        subject: subject.map(str::to_string),
+        action: Some(action.to_string()),
+        subaction: Some(subaction),
+        script: None,
+        start_s: 0.0,
+        duration_s: None,
+        placement: PlacementSpec::default(),
+    }))
+}
+
+impl std::str::FromStr for ReplayHuman {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         if s == "none" {
-            return Ok(HumanSource::None);
+            return Ok(ReplayHuman::None);
         }
         if s == "stand" {
-            return Ok(HumanSource::Stand);
+            return Ok(ReplayHuman::Stand);
         }
+        let number = |sub: &str| {
+            sub.parse::<u32>()
+                .map_err(|_| format!("--human {s}: subaction '{sub}' is not a number"))
+        };
         if let Some(rest) = s.strip_prefix("synth:") {
             let (action, sub) = rest.split_once(':').unwrap_or((rest, "1"));
-            let subaction = sub
-                .parse()
-                .map_err(|_| format!("--human {s}: subaction '{sub}' is not a number"))?;
-            return Ok(HumanSource::Synthetic {
-                action: action.to_string(),
-                subaction,
-            });
+            let subaction = number(sub)?;
+            if SyntheticSet::script(action, subaction).is_none() {
+                return Err(format!(
+                    "--human {s}: unknown synthetic sequence; known actions: {}",
+                    SyntheticSet.actions().join(", ")
+                ));
+            }
+            return Ok(person(HumanSource::Synthetic, None, action, subaction));
         }
         if let Some(rest) = s.strip_prefix("h36m:") {
             let parts: Vec<&str> = rest.split('/').collect();
             if let [subject, action, sub] = parts.as_slice() {
-                let subaction = sub
-                    .parse()
-                    .map_err(|_| format!("--human {s}: subaction '{sub}' is not a number"))?;
-                return Ok(HumanSource::H36m {
-                    subject: subject.to_string(),
-                    action: action.to_string(),
-                    subaction,
-                });
+                return Ok(person(HumanSource::H36m, Some(subject), action, number(sub)?));
             }
             return Err(format!(
                 "--human {s}: expected h36m:SUBJECT/ACTION/SUBACTION"
@@ -93,7 +95,7 @@ pub struct ReplaySpec {
     /// Extra `package://` search folders.
     pub package_paths: Vec<PathBuf>,
     /// The human.
-    pub human: HumanSource,
+    pub human: ReplayHuman,
     /// Human3.6M folder for `h36m:` sources.
     pub data: Option<PathBuf>,
     /// Where the human is placed.
@@ -127,15 +129,15 @@ pub struct ReplayReport {
     pub recorded_ticks: Option<u64>,
 }
 
-/// Loads the human motion of `source` (`None` for no human).
+/// Loads the human motion of `human` (`None` for no human).
 pub fn load_human(
-    source: &HumanSource,
+    human: &ReplayHuman,
     data: Option<&Path>,
     duration: f64,
 ) -> Result<Option<Motion>, Box<dyn std::error::Error + Send + Sync>> {
-    Ok(match source {
-        HumanSource::None => None,
-        HumanSource::Stand => Some(
+    Ok(match human {
+        ReplayHuman::None => None,
+        ReplayHuman::Stand => Some(
             SynthScript {
                 start: [0.0, 0.0],
                 heading_deg: 0.0,
@@ -146,28 +148,7 @@ pub fn load_human(
             }
             .generate()?,
         ),
-        HumanSource::Synthetic { action, subaction } => {
-            let set = SyntheticSet;
-            if SyntheticSet::script(action, *subaction).is_none() {
-                return Err(format!(
-                    "--human synth:{action}:{subaction}: unknown; known actions: {}",
-                    set.actions().join(", ")
-                )
-                .into());
-            }
-            Some(set.load("synthetic", action, *subaction, FrameConvention::Global)?)
-        }
-        HumanSource::H36m {
-            subject,
-            action,
-            subaction,
-        } => {
-            let dir = data
-                .map(Path::to_path_buf)
-                .unwrap_or_else(H36mFolder::default_path);
-            let folder = H36mFolder::open(&dir)?;
-            Some(folder.load(subject, action, *subaction, FrameConvention::Global)?)
-        }
+        ReplayHuman::Person(h) => Some(source_motion(h, data)?),
     })
 }
 

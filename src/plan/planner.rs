@@ -1,22 +1,12 @@
-//! The experiment's condition policies and the [`Planner`] that runs them.
+//! The [`Planner`]: CHOMP then the QP against the obstacles a condition
+//! hands it, with fallbacks.
 //!
-//! A condition decides which human forecast becomes obstacles and so which
-//! costs and constraints the planner composes:
-//!
-//! | condition | obstacles |
-//! |---|---|
-//! | `none` | none: the nominal plan, blind to the human |
-//! | `reactive` | the current pose held static |
-//! | `zero-velocity` | the zero-velocity predictor's forecast (the last observed pose, through the `Predictor` trait) |
-//! | `constant-velocity` | the constant-velocity predictor's forecast |
-//! | `seq2seq` | a deterministic prediction given by the caller (sample 0, σ ignored) |
-//! | `bnn-mean` | the sample mean of a Bayesian prediction, no σ |
-//! | `bnn-oms` | the UMD gate; if accepted the OMS sample i*, λσ inflation and T* |
-//! | `oracle` | the true future |
-//!
-//! Conditions that need a learned model take its prediction (and, for
-//! `bnn-oms`, the selector's [`Selection`]) as input, so they work with
-//! whatever predictor the caller runs.
+//! The planner never runs a predictor and does not know the conditions: it
+//! receives plain data ([`PlanInput`]), the forecasts to plan against (none:
+//! the nominal plan, blind to the human) or why there are none (the UMD
+//! rejected the observation, or the condition could not make them), and the
+//! forecasts its fallback plans against. What each condition hands it is
+//! decided in one place, `crate::scenario::condition`.
 //!
 //! # Fallbacks
 //! A UMD rejection, an infeasible QP or a planning error switches to the
@@ -27,8 +17,6 @@
 
 use std::time::Instant;
 
-use nalgebra::Point3;
-
 use super::chomp::{ChompConfig, ChompReport, optimise, warm_start};
 use super::costs::{CostSet, GoalCost, ObstacleCost, Smoothness, TrajectoryShape};
 use super::obstacles::{HumanForecast, ObstacleConfig, PredictedObstacles};
@@ -37,81 +25,6 @@ use super::{
     DEFAULT_WAYPOINTS, DT, JointLimits, Plan, PlanError, PlanRobot, PlanSource, RobotState,
     check_finite,
 };
-use crate::motion::Motion;
-pub use crate::predict::oms::Selection as OmsChoice;
-use crate::predict::{ConstantVelocity, PredictRequest, Prediction, Predictor, ZeroVelocity};
-
-/// An experiment condition.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Condition {
-    /// Ignores the human.
-    None,
-    /// The current pose held static.
-    Reactive,
-    /// Zero-velocity prediction.
-    ZeroVelocity,
-    /// Constant-velocity prediction.
-    ConstantVelocity,
-    /// A deterministic learned predictor (Seq2Seq).
-    Seq2seq,
-    /// The Bayesian predictor's sample mean, no σ.
-    BnnMean,
-    /// The paper's method: UMD gate, OMS sample, λσ inflation, T*.
-    BnnOms,
-    /// The true future.
-    Oracle,
-}
-
-impl Condition {
-    /// Every condition, in report order.
-    pub const ALL: [Condition; 8] = [
-        Condition::None,
-        Condition::Reactive,
-        Condition::ZeroVelocity,
-        Condition::ConstantVelocity,
-        Condition::Seq2seq,
-        Condition::BnnMean,
-        Condition::BnnOms,
-        Condition::Oracle,
-    ];
-
-    /// The name used in scenario files and reports.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Condition::None => "none",
-            Condition::Reactive => "reactive",
-            Condition::ZeroVelocity => "zero-velocity",
-            Condition::ConstantVelocity => "constant-velocity",
-            Condition::Seq2seq => "seq2seq",
-            Condition::BnnMean => "bnn-mean",
-            Condition::BnnOms => "bnn-oms",
-            Condition::Oracle => "oracle",
-        }
-    }
-}
-
-impl std::fmt::Display for Condition {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl std::str::FromStr for Condition {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Condition::ALL
-            .iter()
-            .copied()
-            .find(|c| c.as_str() == s)
-            .ok_or_else(|| {
-                format!(
-                    "unknown condition '{s}'; expected one of {}",
-                    Condition::ALL.map(|c| c.as_str()).join(", ")
-                )
-            })
-    }
-}
 
 /// What to do when the UMD rejects an observation (or a plan fails).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,27 +58,35 @@ impl Default for Fallback {
     }
 }
 
-/// The selector's output for `bnn-oms`: the UMD decision and the OMS choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Selection {
-    /// Whether the UMD accepted the observation.
-    pub accepted: bool,
-    /// The OMS choice: i* and its trustworthy length T*.
-    pub chosen: OmsChoice,
+/// Why a condition hands the planner no forecasts to plan against.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NoForecast {
+    /// The UMD rejected the observation.
+    UmdRejected,
+    /// The condition could not make its forecasts (the reason).
+    Failed(String),
 }
 
-/// What a condition may use about the human.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct PolicyInput<'a> {
-    /// The observed frames (17 or 32 joints, 25 fps, world frame, most
-    /// recent last); needed by every condition but `none`.
-    pub observed: Option<&'a Motion>,
-    /// A predictor's output (seq2seq, bnn-mean, bnn-oms).
-    pub prediction: Option<&'a Prediction>,
-    /// The UMD/OMS selection (bnn-oms).
-    pub selection: Option<Selection>,
-    /// The true future (oracle).
-    pub truth: Option<&'a Motion>,
+/// What a condition hands the planner: plain data.
+#[derive(Clone, Debug)]
+pub struct PlanInput {
+    /// The forecasts to plan against (empty: blind to the human), or why
+    /// there are none (then the fallback plans).
+    pub forecasts: Result<Vec<HumanForecast>, NoForecast>,
+    /// The forecasts the [`Fallback`] plans against (its own obstacle rule,
+    /// e.g. the current pose held), or why they could not be made.
+    pub fallback: Result<Vec<HumanForecast>, PlanError>,
+}
+
+impl PlanInput {
+    /// The input of a condition blind to the human: no obstacles, and none
+    /// for the fallback.
+    pub fn blind() -> Self {
+        PlanInput {
+            forecasts: Ok(Vec::new()),
+            fallback: Ok(Vec::new()),
+        }
+    }
 }
 
 /// Cost weights and hinge parameters.
@@ -214,6 +135,9 @@ pub struct PlannerConfig {
     pub chomp: ChompConfig,
     /// QP parameters.
     pub qp: QpConfig,
+    /// Whether the QP refines CHOMP's result (false: CHOMP alone, no
+    /// clearance certificate).
+    pub refine_with_qp: bool,
     /// The UMD-rejection (and failure) fallback.
     pub fallback: Fallback,
 }
@@ -226,6 +150,7 @@ impl Default for PlannerConfig {
             costs: CostWeights::default(),
             chomp: ChompConfig::default(),
             qp: QpConfig::default(),
+            refine_with_qp: true,
             fallback: Fallback::default(),
         }
     }
@@ -236,8 +161,6 @@ impl Default for PlannerConfig {
 pub struct PlanOutcome {
     /// The plan (always finite).
     pub plan: Plan,
-    /// The condition planned for.
-    pub condition: Condition,
     /// Whether the UMD rejected the observation.
     pub umd_rejected: bool,
     /// Why the primary plan was replaced, if it was.
@@ -267,7 +190,7 @@ pub struct Planner {
 struct Attempt {
     plan: Plan,
     chomp: ChompReport,
-    qp: QpReport,
+    qp: Option<QpReport>,
 }
 
 impl Planner {
@@ -358,117 +281,6 @@ impl Planner {
         self.previous = None;
     }
 
-    /// The forecast a condition plans against (`None` for `none`), and
-    /// whether the UMD rejected the observation.
-    pub fn forecast(
-        &self,
-        condition: Condition,
-        input: &PolicyInput,
-    ) -> Result<(Option<HumanForecast>, bool), PlanError> {
-        let k = self.config.waypoints;
-        let need_obs = |c: &'static str| {
-            input.observed.ok_or(PlanError::MissingInput {
-                condition: c,
-                needs: "the observed human frames",
-            })
-        };
-        let need_pred = |c: &'static str| {
-            input.prediction.ok_or(PlanError::MissingInput {
-                condition: c,
-                needs: "a prediction",
-            })
-        };
-        let request = PredictRequest {
-            frames: k,
-            samples: 1,
-            seed: 0,
-        };
-        let baseline = |p: &dyn Predictor, c: &'static str| -> Result<HumanForecast, PlanError> {
-            let obs = need_obs(c)?;
-            let pred = p.predict(obs, &request).map_err(|e| PlanError::Shape {
-                what: "observation",
-                problem: e.to_string(),
-            })?;
-            HumanForecast::from_motion(obs, &pred.samples[0])
-        };
-        Ok(match condition {
-            Condition::None => (None, false),
-            Condition::Reactive => {
-                let pose = HumanForecast::last_pose(need_obs("reactive")?)?;
-                (Some(HumanForecast::holding(pose, k)?), false)
-            }
-            Condition::ZeroVelocity => (Some(baseline(&ZeroVelocity, "zero-velocity")?), false),
-            Condition::ConstantVelocity => (
-                Some(baseline(&ConstantVelocity, "constant-velocity")?),
-                false,
-            ),
-            Condition::Seq2seq => {
-                let pred = need_pred("seq2seq")?;
-                let first = pred.samples.first().ok_or(PlanError::Shape {
-                    what: "prediction",
-                    problem: "no samples".into(),
-                })?;
-                (
-                    Some(HumanForecast::from_motion(need_obs("seq2seq")?, first)?),
-                    false,
-                )
-            }
-            Condition::BnnMean => {
-                let pred = need_pred("bnn-mean")?;
-                if pred.is_empty() {
-                    return Err(PlanError::Shape {
-                        what: "prediction",
-                        problem: "no samples".into(),
-                    });
-                }
-                if pred
-                    .samples
-                    .iter()
-                    .any(|s| s.positions().len() != pred.samples[0].positions().len())
-                {
-                    return Err(PlanError::Shape {
-                        what: "prediction",
-                        problem: "samples differ in shape".into(),
-                    });
-                }
-                let mean = pred.sample_mean();
-                (
-                    Some(HumanForecast::from_motion(need_obs("bnn-mean")?, &mean)?),
-                    false,
-                )
-            }
-            Condition::BnnOms => {
-                let sel = input.selection.ok_or(PlanError::MissingInput {
-                    condition: "bnn-oms",
-                    needs: "the UMD/OMS selection",
-                })?;
-                if !sel.accepted {
-                    return Ok((None, true));
-                }
-                let pred = need_pred("bnn-oms")?;
-                (
-                    Some(HumanForecast::from_prediction(
-                        need_obs("bnn-oms")?,
-                        pred,
-                        sel.chosen.index,
-                        sel.chosen.trustworthy_frames,
-                    )?),
-                    false,
-                )
-            }
-            Condition::Oracle => {
-                let truth = input.truth.ok_or(PlanError::MissingInput {
-                    condition: "oracle",
-                    needs: "the true future",
-                })?;
-                (
-                    Some(HumanForecast::from_motion(need_obs("oracle")?, truth)?),
-                    false,
-                )
-            }
-        })
-    }
-
     /// The cost composition for a set of obstacles (no obstacle term when
     /// there are none).
     pub fn costs(&self, goal: &[f64], obstacles: &PredictedObstacles) -> CostSet {
@@ -528,22 +340,27 @@ impl Planner {
         );
         *chomp_ms += t.elapsed().as_secs_f64() * 1e3;
         let (x, chomp) = chomp?;
-        let t = Instant::now();
-        let refined = refine(
-            &self.robot,
-            &costs,
-            &shape,
-            limits,
-            obstacles,
-            &x,
-            &default_constraints(),
-            &self.config.qp,
-        );
-        *qp_ms += t.elapsed().as_secs_f64() * 1e3;
-        let (x, qp) = refined?;
-        if let QpOutcome::Infeasible(why) = &qp.outcome {
-            return Err(PlanError::Infeasible(format!("QP: {why}")));
-        }
+        let (x, qp) = if self.config.refine_with_qp {
+            let t = Instant::now();
+            let refined = refine(
+                &self.robot,
+                &costs,
+                &shape,
+                limits,
+                obstacles,
+                &x,
+                &default_constraints(),
+                &self.config.qp,
+            );
+            *qp_ms += t.elapsed().as_secs_f64() * 1e3;
+            let (x, qp) = refined?;
+            if let QpOutcome::Infeasible(why) = &qp.outcome {
+                return Err(PlanError::Infeasible(format!("QP: {why}")));
+            }
+            (x, Some(qp))
+        } else {
+            (x, None)
+        };
         let n = self.robot.dof();
         let mut q = vec![state.q.clone()];
         q.extend(x.chunks(n).map(|r| r.to_vec()));
@@ -590,64 +407,51 @@ impl Planner {
         Ok(())
     }
 
-    /// Plans for `condition` from `state` toward `goal`. Never fails: any
+    /// Plans from `state` toward `goal` against `input`. Never fails: any
     /// problem becomes a fallback plan, and the reason is reported.
-    pub fn plan(
-        &mut self,
-        condition: Condition,
-        state: &RobotState,
-        goal: &[f64],
-        input: &PolicyInput,
-    ) -> PlanOutcome {
+    pub fn plan(&mut self, state: &RobotState, goal: &[f64], input: &PlanInput) -> PlanOutcome {
         let start = Instant::now();
         let mut chomp_ms = 0.0;
         let mut qp_ms = 0.0;
         let k = self.config.waypoints;
-        let mut umd_rejected = false;
-        let primary: Result<Attempt, PlanError> = (|| {
-            self.validate_state(state, goal)?;
-            let (forecast, rejected) = self.forecast(condition, input)?;
-            umd_rejected = rejected;
-            if rejected {
-                return Err(PlanError::MissingInput {
-                    condition: "bnn-oms",
-                    needs: "an observation the UMD accepts (rejected)",
-                });
-            }
-            let obstacles =
-                PredictedObstacles::build(forecast.as_slice(), &self.config.obstacles, k)?;
-            self.attempt(
-                state,
-                goal,
-                &obstacles,
-                &self.robot.limits,
-                PlanSource::Optimised,
-                &mut chomp_ms,
-                &mut qp_ms,
-            )
-        })();
+        let umd_rejected = input.forecasts == Err(NoForecast::UmdRejected);
+        let primary: Result<Attempt, String> = self
+            .validate_state(state, goal)
+            .map_err(|e| e.to_string())
+            .and_then(|()| match &input.forecasts {
+                Ok(forecasts) => Ok(forecasts),
+                Err(NoForecast::UmdRejected) => Err("UMD rejected the observation".to_string()),
+                Err(NoForecast::Failed(why)) => Err(why.clone()),
+            })
+            .and_then(|forecasts| {
+                PredictedObstacles::build(forecasts, &self.config.obstacles, k)
+                    .and_then(|obstacles| {
+                        self.attempt(
+                            state,
+                            goal,
+                            &obstacles,
+                            &self.robot.limits,
+                            PlanSource::Optimised,
+                            &mut chomp_ms,
+                            &mut qp_ms,
+                        )
+                    })
+                    .map_err(|e| e.to_string())
+            });
         let (plan, fallback_reason, chomp, qp) = match primary {
-            Ok(a) => (a.plan, None, Some(a.chomp), Some(a.qp)),
-            Err(e) => {
-                let reason = if umd_rejected {
-                    "UMD rejected the observation".to_string()
-                } else {
-                    e.to_string()
-                };
-                match self.fallback(state, goal, input, &mut chomp_ms, &mut qp_ms) {
-                    Ok(a) => (a.plan, Some(reason), Some(a.chomp), Some(a.qp)),
-                    Err(e2) => {
-                        let plan =
-                            Plan::protective_stop(state, &self.robot.limits, k, DT, &self.last_q);
-                        let why = if matches!(self.config.fallback, Fallback::ProtectiveStop) {
-                            reason
-                        } else {
-                            format!("{reason}; fallback failed: {e2}")
-                        };
-                        (plan, Some(why), None, None)
-                    }
+            Ok(a) => (a.plan, None, Some(a.chomp), a.qp),
+            Err(reason) => match self.fallback(state, goal, input, &mut chomp_ms, &mut qp_ms) {
+                Ok(a) => (a.plan, Some(reason), Some(a.chomp), a.qp),
+                Err(e2) => {
+                    let plan = Plan::protective_stop(state, &self.robot.limits, k, DT, &self.last_q);
+                    let why = if matches!(self.config.fallback, Fallback::ProtectiveStop) {
+                        reason
+                    } else {
+                        format!("{reason}; fallback failed: {e2}")
+                    };
+                    (plan, Some(why), None, None)
                 }
-            }
+            },
         };
         debug_assert!(plan.is_finite());
         if plan.is_finite() {
@@ -656,7 +460,6 @@ impl Planner {
         self.previous = (plan.source != PlanSource::ProtectiveStop).then(|| plan.clone());
         PlanOutcome {
             plan,
-            condition,
             umd_rejected,
             fallback_reason,
             chomp,
@@ -671,33 +474,29 @@ impl Planner {
         &self,
         state: &RobotState,
         goal: &[f64],
-        input: &PolicyInput,
+        input: &PlanInput,
         chomp_ms: &mut f64,
         qp_ms: &mut f64,
     ) -> Result<Attempt, PlanError> {
         self.validate_state(state, goal)?;
         let k = self.config.waypoints;
-        // The fallback's forecast is a condition's own (reactive or constant
-        // velocity), grown by `extra`; without an observation there is none.
-        let inflated =
-            |condition: Condition, extra: f64| -> Result<PredictedObstacles, PlanError> {
-                let forecasts: Vec<HumanForecast> = match input.observed {
-                    Some(_) => self.forecast(condition, input)?.0.into_iter().collect(),
-                    None => Vec::new(),
-                };
-                let config = ObstacleConfig {
-                    extra,
-                    ..self.config.obstacles
-                };
-                PredictedObstacles::build(&forecasts, &config, k)
+        // The fallback's forecasts come with the input (its own obstacle
+        // rule), grown by `extra`.
+        let inflated = |extra: f64| -> Result<PredictedObstacles, PlanError> {
+            let forecasts = input.fallback.as_ref().map_err(Clone::clone)?;
+            let config = ObstacleConfig {
+                extra,
+                ..self.config.obstacles
             };
+            PredictedObstacles::build(forecasts, &config, k)
+        };
         match self.config.fallback {
             Fallback::ProtectiveStop => Err(PlanError::Parameter {
                 name: "fallback",
                 problem: "protective stop".into(),
             }),
             Fallback::SlowDown { factor } => {
-                let obstacles = inflated(Condition::Reactive, 0.0)?;
+                let obstacles = inflated(0.0)?;
                 let limits = self.robot.limits.scaled(factor);
                 // Start within the scaled limits: the current velocity may be
                 // above them; the QP's first acceleration row needs v0 ≤ limit.
@@ -718,7 +517,7 @@ impl Planner {
             Fallback::ConstantVelocity { inflation } => self.attempt(
                 state,
                 goal,
-                &inflated(Condition::ConstantVelocity, inflation)?,
+                &inflated(inflation)?,
                 &self.robot.limits,
                 PlanSource::ConstantVelocityFallback,
                 chomp_ms,
@@ -727,7 +526,7 @@ impl Planner {
             Fallback::ReactiveInflated { inflation } => self.attempt(
                 state,
                 goal,
-                &inflated(Condition::Reactive, inflation)?,
+                &inflated(inflation)?,
                 &self.robot.limits,
                 PlanSource::ReactiveInflated,
                 chomp_ms,
@@ -735,14 +534,4 @@ impl Planner {
             ),
         }
     }
-}
-
-/// The human's pose as a 17-joint array from a [`Motion`] frame (helper for
-/// callers building forecasts by hand).
-pub fn pose_of(motion: &Motion, frame: usize) -> Option<[Point3<f64>; 17]> {
-    if motion.joints() != 17 || frame >= motion.frames() {
-        return None;
-    }
-    let f = motion.frame(frame);
-    Some(std::array::from_fn(|j| Point3::from(f[j])))
 }

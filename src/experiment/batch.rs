@@ -2,13 +2,13 @@
 //! and `safehri demo` do), in parallel, into a report.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::runner::{EpisodeOptions, RunContext, run_episode};
-use super::{EpisodeMetrics, ScenarioSpec};
-use crate::experiment::report::Report;
-use crate::plan::policy::Condition;
+use super::report::Report;
+use crate::scenario::runner::{EpisodeOptions, RunContext, run_episode};
+use crate::scenario::{Condition, Episode, EpisodeMetrics, ScenarioSpec};
 
 /// Runs `conditions` (default: the scenario's) × the scenario's seeds.
 /// With `record`, the first seed of each condition is recorded to
@@ -22,26 +22,33 @@ pub fn run_scenario(
     let conditions: Vec<String> = conditions
         .map(<[String]>::to_vec)
         .unwrap_or_else(|| spec.conditions.clone());
+    let scenario = Arc::new(spec.clone());
     let mut jobs = Vec::new();
     for c in &conditions {
-        let condition: Condition = c.parse()?;
+        c.parse::<Condition>()?;
         for (k, &seed) in spec.seeds.iter().enumerate() {
             let rec = match record {
                 Some(path) if k == 0 => Some(recording_path(path, c, conditions.len())),
                 _ => None,
             };
-            jobs.push((condition, c.clone(), seed, rec));
+            let episode = Episode {
+                scenario: scenario.clone(),
+                condition: c.clone(),
+                label: c.clone(),
+                lambda: None,
+                seed,
+            };
+            jobs.push((episode, rec));
         }
     }
     let episodes: Vec<EpisodeMetrics> = jobs
         .par_iter()
-        .map(|(condition, label, seed, rec)| {
+        .map(|(episode, rec)| {
             let options = EpisodeOptions {
                 record: rec.clone(),
                 record_every: 10,
             };
-            run_episode(spec, *condition, label, None, *seed, ctx, &options)
-                .map_err(|e| e.to_string())
+            run_episode(episode, ctx, &options).map_err(|e| e.to_string())
         })
         .collect::<Result<_, _>>()?;
     let report = Report::from_episodes(&episodes);

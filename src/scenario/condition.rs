@@ -1,0 +1,413 @@
+//! What each experiment condition is, in one place.
+//!
+//! A condition is a recipe: where its forecast of the person comes from
+//! ([`ForecastSource`]) and how the forecast's samples become the obstacles
+//! the planner avoids ([`ObstacleRule`]). The scenario's fallback
+//! (`predictor.umd_fallback`) is shared by every condition; what it plans
+//! against is [`fallback_forecasts`]. Adding a condition is one variant of
+//! [`Condition`] and one row of [`Condition::recipe`].
+//!
+//! | condition | forecast source | obstacles |
+//! |---|---|---|
+//! | `none` | none | none: the nominal plan, blind to the person |
+//! | `reactive` | the last observed pose | that pose held over the horizon |
+//! | `zero-velocity` | the zero-velocity predictor | its forecast |
+//! | `constant-velocity` | the constant-velocity predictor | its forecast |
+//! | `seq2seq` | the scenario's deterministic model, one sample | sample 0, σ ignored |
+//! | `bnn-mean` | the scenario's Bayesian model, N samples | the sample mean, σ ignored |
+//! | `bnn-oms` | the scenario's Bayesian model, N samples | UMD gate; if accepted the OMS sample i* inflated by λσ over T* |
+//! | `oracle` | the person's true future | the true future |
+//!
+//! The planner ([`crate::plan::Planner`]) receives only the result, a
+//! [`PlanInput`]; it never runs a predictor.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::motion::{FPS, Motion};
+use crate::plan::{Fallback, HumanForecast, NoForecast, PlanError, PlanInput};
+use crate::predict::{
+    ConstantVelocity, PredictRequest, Prediction, Predictor, Selection, Selector, ZeroVelocity,
+};
+
+/// An experiment condition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Condition {
+    /// Ignores the human.
+    None,
+    /// The current pose held static.
+    Reactive,
+    /// Zero-velocity prediction.
+    ZeroVelocity,
+    /// Constant-velocity prediction.
+    ConstantVelocity,
+    /// A deterministic learned predictor (Seq2Seq).
+    Seq2seq,
+    /// The Bayesian predictor's sample mean, no σ.
+    BnnMean,
+    /// The paper's method: UMD gate, OMS sample, λσ inflation, T*.
+    BnnOms,
+    /// The true future.
+    Oracle,
+}
+
+/// Where a condition's forecast of the person comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForecastSource {
+    /// Nothing: the person is not observed.
+    Blind,
+    /// The last observed pose.
+    CurrentPose,
+    /// The zero-velocity predictor (the last pose, through the predictor trait).
+    ZeroVelocity,
+    /// The constant-velocity predictor.
+    ConstantVelocity,
+    /// The scenario's deterministic model (`predictor.seq2seq_model`), one sample.
+    DeterministicModel,
+    /// The scenario's Bayesian model (`predictor.model`), `predictor.samples`
+    /// MC-dropout samples.
+    BayesianModel,
+    /// The person's true future (from the replay, not the sensor).
+    Truth,
+}
+
+/// How a forecast becomes the planner's obstacles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObstacleRule {
+    /// No obstacles.
+    Nothing,
+    /// The first (or only) sample, σ ignored.
+    FirstSample,
+    /// The sample mean, σ ignored.
+    SampleMean,
+    /// The UMD gate, then the OMS sample i* inflated by λσ over T*.
+    GatedOmsSample,
+}
+
+/// What a condition is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Recipe {
+    /// Where the forecast comes from.
+    pub source: ForecastSource,
+    /// How it becomes obstacles.
+    pub obstacles: ObstacleRule,
+}
+
+impl Condition {
+    /// Every condition, in report order.
+    pub const ALL: [Condition; 8] = [
+        Condition::None,
+        Condition::Reactive,
+        Condition::ZeroVelocity,
+        Condition::ConstantVelocity,
+        Condition::Seq2seq,
+        Condition::BnnMean,
+        Condition::BnnOms,
+        Condition::Oracle,
+    ];
+
+    /// What the condition is: the one table of the module docs.
+    pub fn recipe(self) -> Recipe {
+        use ForecastSource as S;
+        use ObstacleRule as O;
+        let (source, obstacles) = match self {
+            Condition::None => (S::Blind, O::Nothing),
+            Condition::Reactive => (S::CurrentPose, O::FirstSample),
+            Condition::ZeroVelocity => (S::ZeroVelocity, O::FirstSample),
+            Condition::ConstantVelocity => (S::ConstantVelocity, O::FirstSample),
+            Condition::Seq2seq => (S::DeterministicModel, O::FirstSample),
+            Condition::BnnMean => (S::BayesianModel, O::SampleMean),
+            Condition::BnnOms => (S::BayesianModel, O::GatedOmsSample),
+            Condition::Oracle => (S::Truth, O::FirstSample),
+        };
+        Recipe { source, obstacles }
+    }
+
+    /// The name used in scenario files and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Condition::None => "none",
+            Condition::Reactive => "reactive",
+            Condition::ZeroVelocity => "zero-velocity",
+            Condition::ConstantVelocity => "constant-velocity",
+            Condition::Seq2seq => "seq2seq",
+            Condition::BnnMean => "bnn-mean",
+            Condition::BnnOms => "bnn-oms",
+            Condition::Oracle => "oracle",
+        }
+    }
+}
+
+impl std::fmt::Display for Condition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Condition {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Condition::ALL
+            .iter()
+            .copied()
+            .find(|c| c.as_str() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown condition '{s}'; expected one of {}",
+                    Condition::ALL.map(|c| c.as_str()).join(", ")
+                )
+            })
+    }
+}
+
+/// The forecasts a fallback plans against: the current pose held (protective
+/// slow-down and the inflated reactive plan) or a constant-velocity
+/// forecast; none without an observation or for the protective stop.
+pub fn fallback_forecasts(
+    fallback: Fallback,
+    observed: Option<&Motion>,
+    frames: usize,
+) -> Result<Vec<HumanForecast>, PlanError> {
+    let Some(observed) = observed else {
+        return Ok(Vec::new());
+    };
+    Ok(match fallback {
+        Fallback::ProtectiveStop => Vec::new(),
+        Fallback::SlowDown { .. } | Fallback::ReactiveInflated { .. } => {
+            vec![current_pose(observed, frames)?]
+        }
+        Fallback::ConstantVelocity { .. } => vec![baseline(&ConstantVelocity, observed, frames)?],
+    })
+}
+
+fn current_pose(observed: &Motion, frames: usize) -> Result<HumanForecast, PlanError> {
+    HumanForecast::holding(HumanForecast::last_pose(observed)?, frames)
+}
+
+/// A model-free predictor's forecast as obstacles.
+fn baseline(
+    predictor: &dyn Predictor,
+    observed: &Motion,
+    frames: usize,
+) -> Result<HumanForecast, PlanError> {
+    let request = PredictRequest {
+        frames,
+        samples: 1,
+        seed: 0,
+    };
+    let prediction = predictor
+        .predict(observed, &request)
+        .map_err(|e| PlanError::Shape {
+            what: "observation",
+            problem: e.to_string(),
+        })?;
+    HumanForecast::from_motion(observed, &prediction.samples[0])
+}
+
+/// A condition ready to forecast: its recipe with the predictor and the
+/// selector it needs, built once per episode.
+pub struct Forecaster {
+    condition: Condition,
+    recipe: Recipe,
+    model: Option<Arc<dyn Predictor>>,
+    samples: usize,
+    selector: Option<Selector>,
+    frames: usize,
+    fallback: Fallback,
+}
+
+/// What a condition made of one observation.
+pub struct ConditionForecast {
+    /// What the planner gets.
+    pub input: PlanInput,
+    /// The learned model's prediction, if one ran.
+    pub prediction: Option<Prediction>,
+    /// The selector's decision (`bnn-oms`).
+    pub selection: Option<Selection>,
+    /// T*, s (0 where there is none).
+    pub t_star_s: f64,
+    /// Time spent predicting and selecting, ms (where a learned model ran).
+    pub prediction_ms: Option<f64>,
+}
+
+/// Why a condition could not forecast (the episode stops with it).
+#[derive(Debug, thiserror::Error)]
+pub enum ForecastError {
+    /// The learned model failed on the observation.
+    #[error("{0}")]
+    Predict(#[from] crate::predict::PredictError),
+    /// The condition needs a learned model and was given none.
+    #[error("condition {0} needs a learned model")]
+    NoModel(Condition),
+    /// The Bayesian model returned no σ, so OMS cannot pick.
+    #[error("the Bayesian model returned no σ")]
+    NoSigma,
+}
+
+impl Forecaster {
+    /// A forecaster for `condition` over `frames` frames. `model` is the
+    /// learned predictor its recipe needs (none for the others), `samples`
+    /// the MC-dropout samples of a Bayesian model, `selector` the UMD/OMS
+    /// parameters (`bnn-oms`), `fallback` the scenario's fallback.
+    pub fn new(
+        condition: Condition,
+        model: Option<Arc<dyn Predictor>>,
+        samples: usize,
+        selector: Option<Selector>,
+        frames: usize,
+        fallback: Fallback,
+    ) -> Self {
+        Forecaster {
+            condition,
+            recipe: condition.recipe(),
+            model,
+            samples,
+            selector,
+            frames,
+            fallback,
+        }
+    }
+
+    /// The condition.
+    pub fn condition(&self) -> Condition {
+        self.condition
+    }
+
+    /// Whether the condition observes the person at all.
+    pub fn observes(&self) -> bool {
+        self.recipe.source != ForecastSource::Blind
+    }
+
+    /// What the condition makes of `observed` (`None`: not observed, or no
+    /// person). `truth` gives the true future (`oracle` only), `seed` the
+    /// MC-dropout seed of this replan.
+    pub fn forecast(
+        &self,
+        observed: Option<&Motion>,
+        truth: impl FnOnce(usize) -> Motion,
+        seed: u64,
+    ) -> Result<ConditionForecast, ForecastError> {
+        let mut out = ConditionForecast {
+            input: PlanInput::blind(),
+            prediction: None,
+            selection: None,
+            t_star_s: 0.0,
+            prediction_ms: None,
+        };
+        let Some(obs) = observed else {
+            return Ok(out);
+        };
+        let k = self.frames;
+        let failed = |e: PlanError| NoForecast::Failed(e.to_string());
+        let forecast: Result<HumanForecast, NoForecast> = match self.recipe.source {
+            ForecastSource::Blind => return Ok(out),
+            ForecastSource::CurrentPose => current_pose(obs, k).map_err(failed),
+            ForecastSource::ZeroVelocity => baseline(&ZeroVelocity, obs, k).map_err(failed),
+            ForecastSource::ConstantVelocity => {
+                baseline(&ConstantVelocity, obs, k).map_err(failed)
+            }
+            ForecastSource::Truth => HumanForecast::from_motion(obs, &truth(k)).map_err(failed),
+            ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
+                let start = Instant::now();
+                let (prediction, selection) = self.predict(obs, seed)?;
+                out.prediction_ms = Some(start.elapsed().as_secs_f64() * 1e3);
+                if let Some(sel) = selection {
+                    out.t_star_s = sel.pick.trustworthy_frames as f64 / FPS;
+                }
+                let f = self.learned_obstacles(obs, &prediction, selection);
+                out.prediction = Some(prediction);
+                out.selection = selection;
+                f
+            }
+        };
+        out.input.forecasts = forecast.map(|f| vec![f]);
+        out.input.fallback = fallback_forecasts(self.fallback, Some(obs), k);
+        Ok(out)
+    }
+
+    /// Runs the learned model (and the selector, for the gated rule).
+    fn predict(
+        &self,
+        obs: &Motion,
+        seed: u64,
+    ) -> Result<(Prediction, Option<Selection>), ForecastError> {
+        let Some(model) = &self.model else {
+            return Err(ForecastError::NoModel(self.condition));
+        };
+        let samples = match self.recipe.source {
+            ForecastSource::DeterministicModel => 1,
+            _ => self.samples,
+        };
+        let request = PredictRequest {
+            frames: self.frames,
+            samples,
+            seed,
+        };
+        let prediction = model.predict(obs, &request)?;
+        let selection = match (self.recipe.obstacles, &self.selector) {
+            (ObstacleRule::GatedOmsSample, Some(selector)) => {
+                Some(selector.select(&prediction).ok_or(ForecastError::NoSigma)?)
+            }
+            _ => None,
+        };
+        Ok((prediction, selection))
+    }
+
+    /// A learned prediction as obstacles, by the recipe's rule.
+    fn learned_obstacles(
+        &self,
+        obs: &Motion,
+        prediction: &Prediction,
+        selection: Option<Selection>,
+    ) -> Result<HumanForecast, NoForecast> {
+        let failed = |e: PlanError| NoForecast::Failed(e.to_string());
+        let shape = |problem: &str| {
+            NoForecast::Failed(
+                PlanError::Shape {
+                    what: "prediction",
+                    problem: problem.into(),
+                }
+                .to_string(),
+            )
+        };
+        match self.recipe.obstacles {
+            ObstacleRule::Nothing => Err(shape("a blind condition has no obstacles")),
+            ObstacleRule::FirstSample => {
+                let first = prediction.samples.first().ok_or_else(|| shape("no samples"))?;
+                HumanForecast::from_motion(obs, first).map_err(failed)
+            }
+            ObstacleRule::SampleMean => {
+                if prediction.is_empty() {
+                    return Err(shape("no samples"));
+                }
+                let n = prediction.samples[0].positions().len();
+                if prediction.samples.iter().any(|s| s.positions().len() != n) {
+                    return Err(shape("samples differ in shape"));
+                }
+                HumanForecast::from_motion(obs, &prediction.sample_mean()).map_err(failed)
+            }
+            ObstacleRule::GatedOmsSample => {
+                let sel = selection.ok_or_else(|| {
+                    NoForecast::Failed(
+                        PlanError::MissingInput {
+                            condition: "bnn-oms",
+                            needs: "the UMD/OMS selection",
+                        }
+                        .to_string(),
+                    )
+                })?;
+                if !sel.accepted {
+                    return Err(NoForecast::UmdRejected);
+                }
+                HumanForecast::from_prediction(
+                    obs,
+                    prediction,
+                    sel.pick.index,
+                    sel.pick.trustworthy_frames,
+                )
+                .map_err(failed)
+            }
+        }
+    }
+}

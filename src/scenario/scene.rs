@@ -1,0 +1,252 @@
+//! Building an episode's scene from its scenario: the arm and its task
+//! goals, the environment, the people and the physics world.
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::error::{OrRunError, RunError, Source};
+use super::spec::{HumanSource, HumanSpec, ScenarioSpec};
+use crate::motion::dataset::H36mFolder;
+use crate::motion::synth::SyntheticSet;
+use crate::motion::{FPS, FrameConvention, Motion, MotionSource};
+use crate::robot::ik::reach;
+use crate::robot::{Kinematics, LoadOptions, RobotModel, load_urdf};
+use crate::sim::{HumanReplay, Placement, World, WorldConfig};
+
+/// The arm of a scenario, where it stands, and its task in joint space.
+pub struct Arm {
+    /// The arm.
+    pub model: RobotModel,
+    /// Its base pose in the world.
+    pub base: Isometry3<f64>,
+    /// Its kinematics at that base.
+    pub kinematics: Kinematics,
+    /// The task's goals in joint space (the arm starts at the first).
+    pub goals: Vec<Vec<f64>>,
+}
+
+/// A pose on the floor plane: `xyz` and a yaw about z in degrees.
+pub fn pose_iso(xyz: [f64; 3], yaw_deg: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(xyz[0], xyz[1], xyz[2]),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
+    )
+}
+
+fn load_options(spec: &ScenarioSpec) -> LoadOptions {
+    LoadOptions {
+        package_paths: spec.robot.package_paths.clone(),
+        ..Default::default()
+    }
+}
+
+/// Loads the scenario's arm (`robot.*`) and solves its task goals.
+pub fn load_arm(spec: &ScenarioSpec) -> Result<Arm, RunError> {
+    let model = load_urdf(&spec.robot.urdf, &load_options(spec)).or_run_error(Source::Robot, &spec.name)?;
+    let base = pose_iso(spec.robot.base, spec.robot.base_yaw_deg);
+    let kinematics = Kinematics::new(&model, base);
+    let goals = task_goals(spec, &model, &kinematics)?;
+    Ok(Arm {
+        model,
+        base,
+        kinematics,
+        goals,
+    })
+}
+
+/// Joint-space goals: joint goals as given (checked against the limits),
+/// Cartesian ones by inverse kinematics of the tool point, each seeded by
+/// the previous Cartesian solution.
+fn task_goals(
+    spec: &ScenarioSpec,
+    model: &RobotModel,
+    kin: &Kinematics,
+) -> Result<Vec<Vec<f64>>, RunError> {
+    let task_error = |problem: String| RunError::new(Source::Task, &spec.name, problem);
+    let n = model.dof();
+    let limits = model.dof_limits();
+    let mut seed = model.neutral();
+    let mut goals = Vec::new();
+    for (i, g) in spec.task.goals.iter().enumerate() {
+        let q = match (&g.joints, &g.position) {
+            (Some(q), _) => {
+                if q.len() != n {
+                    return Err(task_error(format!(
+                        "task.goals[{i}] has {} joint values; {} has {n}",
+                        q.len(),
+                        model.name
+                    )));
+                }
+                if let Some(j) =
+                    (0..n).find(|&j| q[j] < limits[j].0 - 1e-9 || q[j] > limits[j].1 + 1e-9)
+                {
+                    return Err(task_error(format!(
+                        "task.goals[{i}] joint {j} = {} is outside [{}, {}]",
+                        q[j], limits[j].0, limits[j].1
+                    )));
+                }
+                q.clone()
+            }
+            (None, Some(p)) => {
+                let (q, miss) = reach(model, kin, Point3::from(*p), &seed);
+                if miss > 0.01 {
+                    return Err(task_error(format!(
+                        "task.goals[{i}]: position {p:?} is out of reach (closest {miss:.3} m away)"
+                    )));
+                }
+                seed = q.clone();
+                q
+            }
+            _ => {
+                return Err(task_error(format!(
+                    "task.goals[{i}] has neither joints nor position"
+                )));
+            }
+        };
+        goals.push(q);
+    }
+    Ok(goals)
+}
+
+/// Loads the scenario's static objects (`environment`), each at its pose.
+pub fn load_environment(spec: &ScenarioSpec) -> Result<Vec<(RobotModel, Isometry3<f64>)>, RunError> {
+    let options = LoadOptions {
+        require_movable_joint: false,
+        ..load_options(spec)
+    };
+    spec.environment
+        .iter()
+        .map(|o| {
+            let m = load_urdf(&o.urdf, &options).or_run_error(Source::Robot, &spec.name)?;
+            Ok((m, pose_iso([o.position[0], o.position[1], 0.0], o.yaw_deg)))
+        })
+        .collect()
+}
+
+/// The motion of one person as the scenario describes it (32 joints, world
+/// frame, on the floor), cut to `start_s` / `duration_s`.
+pub fn human_motion(
+    spec: &ScenarioSpec,
+    h: &HumanSpec,
+    data: Option<&Path>,
+) -> Result<Motion, RunError> {
+    let human_error = |problem: String| RunError::new(Source::Human, &spec.name, problem);
+    let full = source_motion(h, data).map_err(human_error)?;
+    let first = (h.start_s * FPS).round() as usize;
+    let last = match h.duration_s {
+        Some(d) => (first + (d * FPS).round() as usize).min(full.frames()),
+        None => full.frames(),
+    };
+    if first + 2 > last {
+        return Err(human_error(format!(
+            "the person's motion has {} frames; start_s leaves none",
+            full.frames()
+        )));
+    }
+    let clip = full.slice(first..last);
+    if !h.placement.recentre {
+        return Ok(clip);
+    }
+    let mean_root = (0..clip.frames())
+        .map(|f| clip.frame(f)[0])
+        .sum::<Vector3<f64>>()
+        / clip.frames() as f64;
+    let shift = Vector3::new(mean_root.x, mean_root.y, 0.0);
+    let positions = clip.positions().iter().map(|p| p - shift).collect();
+    Ok(Motion::new(clip.joints(), positions))
+}
+
+/// The whole motion of a person's source: a synthetic script or set
+/// sequence, or a Human3.6M sequence stood on the floor.
+pub fn source_motion(h: &HumanSpec, data: Option<&Path>) -> Result<Motion, String> {
+    let sub = h.subaction.unwrap_or(1);
+    match h.source {
+        HumanSource::Synthetic => match (&h.script, &h.action) {
+            (Some(script), _) => script.generate().map_err(|e| e.to_string()),
+            (None, Some(action)) => SyntheticSet
+                .load("synthetic", action, sub, FrameConvention::Global)
+                .map_err(|e| e.to_string()),
+            (None, None) => Err("a synthetic person needs a script or an action".into()),
+        },
+        HumanSource::H36m => {
+            let dir = data
+                .map(Path::to_path_buf)
+                .unwrap_or_else(H36mFolder::default_path);
+            let folder = H36mFolder::open(&dir).map_err(|e| e.to_string())?;
+            let (subject, action) = (
+                h.subject.as_deref().unwrap_or(""),
+                h.action.as_deref().unwrap_or(""),
+            );
+            let m = folder
+                .load(subject, action, sub, FrameConvention::Global)
+                .map_err(|e| e.to_string())?;
+            // Human3.6M's integrated root drifts vertically; stand the person on the floor.
+            Ok(m.grounded(FPS as usize))
+        }
+    }
+}
+
+/// The seed's shift of a person's start time, uniform in ±`jitter` s. Its
+/// own random stream, so every condition of a seed sees the same person.
+fn time_jitter(jitter: f64, seed: u64) -> f64 {
+    if jitter == 0.0 {
+        return 0.0;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7143_e000_0000_0001);
+    jitter * (2.0 * rng.random::<f64>() - 1.0)
+}
+
+/// Loads and places the scenario's people for `seed`.
+pub fn load_people(
+    spec: &ScenarioSpec,
+    seed: u64,
+    data: Option<&Path>,
+) -> Result<Vec<HumanReplay>, RunError> {
+    if spec.humans.len() > 1 {
+        return Err(RunError::new(
+            Source::Human,
+            &spec.name,
+            "the runner plans around one person per scenario; list at most one [[humans]]",
+        ));
+    }
+    spec.humans
+        .iter()
+        .map(|h| {
+            let motion = human_motion(spec, h, data)?;
+            let p = &h.placement;
+            let placement = Placement {
+                x: p.position[0],
+                y: p.position[1],
+                yaw: p.yaw_deg.to_radians(),
+                time_offset: p.time_offset_s + time_jitter(p.time_jitter_s, seed),
+                rate: p.rate,
+            };
+            HumanReplay::new(&motion, placement).or_run_error(Source::Human, &spec.name)
+        })
+        .collect()
+}
+
+/// The physics world of an episode: the arm at its first goal, the
+/// environment and the people.
+pub fn build_world(
+    spec: &ScenarioSpec,
+    arm: &Arm,
+    people: Vec<HumanReplay>,
+    environment: Vec<(RobotModel, Isometry3<f64>)>,
+) -> Result<World, RunError> {
+    let config = WorldConfig {
+        dt: 1.0 / spec.timing.physics_hz as f64,
+        base: arm.base,
+        // A replayed person cannot react to a touch, and an infinitely heavy
+        // kinematic body shoving a motor-driven arm into the table makes the
+        // solver diverge; contacts are measured geometrically by the monitor
+        // either way.
+        solid_humans: false,
+        ..Default::default()
+    };
+    World::new(&arm.model, &arm.goals[0], people, environment, config)
+        .or_run_error(Source::World, &spec.name)
+}

@@ -1,0 +1,144 @@
+//! The episode's running totals and the metrics they end in.
+
+use nalgebra::Vector3;
+
+use super::metrics::{EpisodeMetrics, Latency};
+use super::task::TaskTracker;
+use crate::sim::{ContactKind, MonitorSummary};
+
+/// What an episode counts while it runs: replans and their outcomes, the
+/// tool point's path and the commanded joint positions.
+#[derive(Default)]
+pub struct EpisodeTally {
+    prediction_ms: Vec<f64>,
+    planning_ms: Vec<f64>,
+    umd_rejections: usize,
+    replans: usize,
+    t_star_sum: f64,
+    last_tip: Option<Vector3<f64>>,
+    path_length: f64,
+    commanded: Vec<Vec<f64>>,
+}
+
+/// What one replan contributes to the tally.
+pub struct ReplanTally {
+    /// Time spent predicting and selecting, ms, where a learned model ran.
+    pub prediction_ms: Option<f64>,
+    /// Planning time, ms.
+    pub planning_ms: f64,
+    /// Whether the UMD rejected the observation.
+    pub umd_rejected: bool,
+    /// T*, s.
+    pub t_star_s: f64,
+}
+
+/// What the episode's tally is finished with.
+pub struct EpisodeEnd<'a> {
+    /// Scenario name.
+    pub scenario: &'a str,
+    /// Condition label.
+    pub label: &'a str,
+    /// Seed.
+    pub seed: u64,
+    /// The monitor's totals.
+    pub summary: &'a MonitorSummary,
+    /// The task.
+    pub task: &'a TaskTracker,
+    /// Physics rate, Hz.
+    pub physics_hz: u32,
+    /// Control rate, Hz.
+    pub control_hz: u32,
+    /// Episode length, s.
+    pub duration_s: f64,
+}
+
+impl EpisodeTally {
+    /// Replans done so far.
+    pub fn replans(&self) -> usize {
+        self.replans
+    }
+
+    /// Counts one replan.
+    pub fn replan(&mut self, r: ReplanTally) {
+        if let Some(ms) = r.prediction_ms {
+            self.prediction_ms.push(ms);
+        }
+        self.umd_rejections += usize::from(r.umd_rejected);
+        self.t_star_sum += r.t_star_s;
+        self.planning_ms.push(r.planning_ms);
+        self.replans += 1;
+    }
+
+    /// Counts one control tick: the command sent and where the tool point is.
+    pub fn command(&mut self, q: Vec<f64>, tip: Vector3<f64>) {
+        self.commanded.push(q);
+        if let Some(prev) = self.last_tip {
+            self.path_length += (tip - prev).norm();
+        }
+        self.last_tip = Some(tip);
+    }
+
+    /// Mean squared jerk of the commanded joint positions (third
+    /// differences at the control rate).
+    fn mean_squared_jerk(&self, control_hz: u32) -> f64 {
+        let control_dt = 1.0 / control_hz as f64;
+        let jerk: Vec<f64> = self
+            .commanded
+            .windows(4)
+            .flat_map(|w| {
+                (0..w[0].len()).map(move |j| {
+                    (w[3][j] - 3.0 * w[2][j] + 3.0 * w[1][j] - w[0][j]) / control_dt.powi(3)
+                })
+            })
+            .map(|v| v * v)
+            .collect();
+        if jerk.is_empty() {
+            0.0
+        } else {
+            jerk.iter().sum::<f64>() / jerk.len() as f64
+        }
+    }
+
+    /// The episode's metrics.
+    pub fn finish(self, end: EpisodeEnd) -> EpisodeMetrics {
+        let summary = end.summary;
+        let human_events: Vec<_> = summary
+            .events
+            .iter()
+            .filter(|e| e.kind == ContactKind::RobotHuman)
+            .collect();
+        let count = |kind: ContactKind| summary.events.iter().filter(|e| e.kind == kind).count();
+        EpisodeMetrics {
+            scenario: end.scenario.to_string(),
+            condition: end.label.to_string(),
+            seed: end.seed,
+            collision: !human_events.is_empty(),
+            collision_events: human_events.len(),
+            contact_time_s: human_events.iter().map(|e| e.duration).sum(),
+            max_penetration_m: human_events.iter().map(|e| e.max_depth).fold(0.0, f64::max),
+            min_clearance_m: if summary.min_clearance.is_finite() {
+                summary.min_clearance
+            } else {
+                1e3
+            },
+            environment_contacts: count(ContactKind::Environment),
+            self_contacts: count(ContactKind::SelfContact),
+            ssm_violation_s: summary.ssm_violation_ticks as f64 / end.physics_hz as f64,
+            goals_reached: end.task.reached(),
+            goals_required: end.task.required(),
+            task_time_s: end.task.done_at().unwrap_or(end.duration_s),
+            path_length_m: self.path_length,
+            mean_squared_jerk: self.mean_squared_jerk(end.control_hz),
+            umd_rejections: self.umd_rejections,
+            replans: self.replans,
+            t_star_mean_s: if self.replans > 0 {
+                self.t_star_sum / self.replans as f64
+            } else {
+                0.0
+            },
+            prediction_latency: Latency::from_samples(&self.prediction_ms),
+            planning_latency: Latency::from_samples(&self.planning_ms),
+            duration_s: end.duration_s,
+        }
+    }
+}
