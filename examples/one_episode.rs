@@ -7,8 +7,8 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use safehri::scenario::{Condition, Episode, ScenarioSpec};
 use safehri::scenario::runner::{EpisodeOptions, RunContext, run_episode};
+use safehri::scenario::{Condition, Episode, ScenarioSpec};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let file = std::env::args()

@@ -26,8 +26,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::geometry::{SharedShape, TypedShape};
 
-use crate::robot::urdf::ColliderInfo;
 use crate::motion::body::SEGMENTS;
+use crate::robot::urdf::ColliderInfo;
 use crate::sim::{Monitor, TickSink, World};
 
 mod replan;

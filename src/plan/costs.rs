@@ -14,8 +14,8 @@ use nalgebra::{Point3, Vector3};
 
 use super::geometry::{CapsuleDistance, capsule_distance};
 use super::obstacles::PredictedObstacles;
-use crate::robot::ProxyState;
 use crate::motion::body::Capsule;
+use crate::robot::ProxyState;
 
 /// The fixed data of a trajectory optimisation.
 #[derive(Clone, Debug)]

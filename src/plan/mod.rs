@@ -31,7 +31,9 @@ use crate::robot::{Kinematics, Proxy, ProxyState, RobotModel, compute_proxies};
 pub use chomp::{ChompConfig, ChompReport};
 pub use costs::{CostSet, GoalCost, ObstacleCost, Smoothness};
 pub use obstacles::{HumanForecast, ObstacleConfig, PastTrust, PredictedObstacles};
-pub use planner::{CostWeights, Fallback, NoForecast, PlanInput, PlanOutcome, Planner, PlannerConfig};
+pub use planner::{
+    CostWeights, Fallback, NoForecast, PlanInput, PlanOutcome, Planner, PlannerConfig,
+};
 pub use qp::{QpConfig, QpOutcome, QpReport};
 
 /// The planner's time step: one waypoint per predicted human frame, s.

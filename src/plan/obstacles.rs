@@ -30,9 +30,9 @@
 use nalgebra::{Point3, Vector3};
 
 use super::{DT, PlanError};
+use crate::motion::body::{Capsule, SEGMENTS, SegmentEnds, capsules};
 use crate::motion::{JointSet, Motion, skeleton};
 use crate::predict::Prediction;
-use crate::motion::body::{Capsule, SEGMENTS, SegmentEnds, capsules};
 
 /// A forecast of one person, plain data (see the module docs).
 #[derive(Clone, Debug, PartialEq)]

@@ -6,7 +6,7 @@
 //! the nominal plan, blind to the human) or why there are none (the UMD
 //! rejected the observation, or the condition could not make them), and the
 //! forecasts its fallback plans against. What each condition hands it is
-//! decided in one place, `crate::scenario::condition`.
+//! decided in one place, the scenario layer's `condition` module.
 //!
 //! # Fallbacks
 //! A UMD rejection, an infeasible QP or a planning error switches to the
@@ -443,7 +443,8 @@ impl Planner {
             Err(reason) => match self.fallback(state, goal, input, &mut chomp_ms, &mut qp_ms) {
                 Ok(a) => (a.plan, Some(reason), Some(a.chomp), a.qp),
                 Err(e2) => {
-                    let plan = Plan::protective_stop(state, &self.robot.limits, k, DT, &self.last_q);
+                    let plan =
+                        Plan::protective_stop(state, &self.robot.limits, k, DT, &self.last_q);
                     let why = if matches!(self.config.fallback, Fallback::ProtectiveStop) {
                         reason
                     } else {

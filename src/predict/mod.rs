@@ -18,8 +18,8 @@ use nalgebra::Vector3;
 use crate::motion::{JointSet, Motion};
 
 pub use baselines::{ConstantVelocity, ZeroVelocity};
-pub use selector::{Selection, Selector};
 pub use registry::predictor_from_spec;
+pub use selector::{Selection, Selector};
 
 /// What a caller asks of a predictor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

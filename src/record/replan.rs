@@ -14,8 +14,8 @@
 use nalgebra::Vector3;
 
 use super::{RecordError, Recorder, arr};
-use crate::predict::Selection;
 use crate::predict::Prediction;
+use crate::predict::Selection;
 use crate::sim::World;
 
 /// Sampled futures drawn per replan (more add size, not insight).

@@ -304,9 +304,7 @@ impl Forecaster {
             ForecastSource::Blind => return Ok(out),
             ForecastSource::CurrentPose => current_pose(obs, k).map_err(failed),
             ForecastSource::ZeroVelocity => baseline(&ZeroVelocity, obs, k).map_err(failed),
-            ForecastSource::ConstantVelocity => {
-                baseline(&ConstantVelocity, obs, k).map_err(failed)
-            }
+            ForecastSource::ConstantVelocity => baseline(&ConstantVelocity, obs, k).map_err(failed),
             ForecastSource::Truth => HumanForecast::from_motion(obs, &truth(k)).map_err(failed),
             ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
                 let start = Instant::now();
@@ -374,7 +372,10 @@ impl Forecaster {
         match self.recipe.obstacles {
             ObstacleRule::Nothing => Err(shape("a blind condition has no obstacles")),
             ObstacleRule::FirstSample => {
-                let first = prediction.samples.first().ok_or_else(|| shape("no samples"))?;
+                let first = prediction
+                    .samples
+                    .first()
+                    .ok_or_else(|| shape("no samples"))?;
                 HumanForecast::from_motion(obs, first).map_err(failed)
             }
             ObstacleRule::SampleMean => {

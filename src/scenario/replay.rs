@@ -75,7 +75,12 @@ impl std::str::FromStr for ReplayHuman {
         if let Some(rest) = s.strip_prefix("h36m:") {
             let parts: Vec<&str> = rest.split('/').collect();
             if let [subject, action, sub] = parts.as_slice() {
-                return Ok(person(HumanSource::H36m, Some(subject), action, number(sub)?));
+                return Ok(person(
+                    HumanSource::H36m,
+                    Some(subject),
+                    action,
+                    number(sub)?,
+                ));
             }
             return Err(format!(
                 "--human {s}: expected h36m:SUBJECT/ACTION/SUBACTION"

@@ -273,7 +273,9 @@ impl<'a> EpisodeLoop<'a> {
         self.world
             .set_command(&cmd.q, &cmd.qd)
             .or_run_error(Source::World, &self.spec.name)?;
-        let tip = self.world.fk().links[self.arm.model.tip()].translation.vector;
+        let tip = self.world.fk().links[self.arm.model.tip()]
+            .translation
+            .vector;
         self.tally.command(cmd.q, tip);
         Ok(())
     }
@@ -291,7 +293,8 @@ impl<'a> EpisodeLoop<'a> {
     /// Closes the recording and returns the metrics.
     fn finish(self) -> Result<EpisodeMetrics, RunError> {
         if let Some(r) = self.recorder {
-            r.finish().or_run_error(Source::Recording, &self.spec.name)?;
+            r.finish()
+                .or_run_error(Source::Recording, &self.spec.name)?;
         }
         let t = &self.spec.timing;
         Ok(self.tally.finish(EpisodeEnd {
@@ -319,8 +322,8 @@ fn planner_config(spec: &ScenarioSpec, lambda: f64) -> Result<PlannerConfig, Run
     c.costs.margin = spec.planner.margin_m;
     c.qp.d_safe = spec.planner.margin_m;
     c.chomp.max_iterations = spec.planner.iterations;
-    c.chomp.time_budget = Duration::try_from_secs_f64(spec.planner.budget_ms / 1000.0)
-        .map_err(|e| {
+    c.chomp.time_budget =
+        Duration::try_from_secs_f64(spec.planner.budget_ms / 1000.0).map_err(|e| {
             RunError::new(
                 Source::Planner,
                 &spec.name,

@@ -45,7 +45,8 @@ fn load_options(spec: &ScenarioSpec) -> LoadOptions {
 
 /// Loads the scenario's arm (`robot.*`) and solves its task goals.
 pub fn load_arm(spec: &ScenarioSpec) -> Result<Arm, RunError> {
-    let model = load_urdf(&spec.robot.urdf, &load_options(spec)).or_run_error(Source::Robot, &spec.name)?;
+    let model =
+        load_urdf(&spec.robot.urdf, &load_options(spec)).or_run_error(Source::Robot, &spec.name)?;
     let base = pose_iso(spec.robot.base, spec.robot.base_yaw_deg);
     let kinematics = Kinematics::new(&model, base);
     let goals = task_goals(spec, &model, &kinematics)?;
@@ -112,7 +113,9 @@ fn task_goals(
 }
 
 /// Loads the scenario's static objects (`environment`), each at its pose.
-pub fn load_environment(spec: &ScenarioSpec) -> Result<Vec<(RobotModel, Isometry3<f64>)>, RunError> {
+pub fn load_environment(
+    spec: &ScenarioSpec,
+) -> Result<Vec<(RobotModel, Isometry3<f64>)>, RunError> {
     let options = LoadOptions {
         require_movable_joint: false,
         ..load_options(spec)

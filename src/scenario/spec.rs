@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::motion::synth::SynthScript;
 use super::condition::Condition;
+use crate::motion::synth::SynthScript;
 
 /// The condition names a scenario may list, in report order (the names of
 /// [`Condition::ALL`]).

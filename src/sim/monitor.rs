@@ -18,9 +18,9 @@ use rapier3d::parry::query;
 use rapier3d::parry::shape::Capsule as ParryCapsule;
 use serde::Serialize;
 
-use crate::motion::body::SEGMENTS;
 use super::ssm::{SsmParams, SsmState};
 use super::world::World;
+use crate::motion::body::SEGMENTS;
 
 /// What touches what.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]

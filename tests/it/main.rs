@@ -3,11 +3,13 @@
 //! stack). Modules are named after the capability they prove.
 
 mod common;
+mod conditions;
 mod eval_cli;
 mod eval_reference;
 mod experiment;
 mod h36m_data;
 mod h36m_malformed;
+mod layers;
 mod plan;
 mod predict_fmp;
 mod predict_model_file;

@@ -2,7 +2,6 @@
 //! moving obstacles, limits, the QP's repair, fallbacks and finite commands.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -16,16 +15,17 @@ use safehri::plan::qp::{
     QpConfig, QpOutcome, default_constraints, limit_violation, min_clearance, refine,
 };
 use safehri::plan::{
-    DEFAULT_WAYPOINTS, DT, Fallback, MotorGuard, PlanInput, PlanRobot, PlanSource, Planner,
-    PlannerConfig, PredictedObstacles, RobotState,
+    DT, MotorGuard, PlanInput, PlanRobot, PlanSource, Planner, PlannerConfig, PredictedObstacles,
+    RobotState,
 };
-use safehri::predict::oms::OmsConfig;
-use safehri::predict::{PredictError, PredictRequest, Prediction, Predictor, Selector};
-use safehri::scenario::condition::{Condition, Forecaster};
-use safehri::robot::{LoadOptions, load_urdf};
-use safehri::motion::body::{Capsule, capsules};
+use safehri::predict::Prediction;
+use safehri::scenario::condition::Condition;
 
-fn panda() -> PlanRobot {
+use super::conditions::condition_input;
+use safehri::motion::body::{Capsule, capsules};
+use safehri::robot::{LoadOptions, load_urdf};
+
+pub(crate) fn panda() -> PlanRobot {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("robots/panda_like.urdf");
     let model = load_urdf(&path, &LoadOptions::default()).expect("panda loads");
     PlanRobot::new(&model, Isometry3::identity()).expect("plan robot")
@@ -33,7 +33,7 @@ fn panda() -> PlanRobot {
 
 /// Start and goal: the base turned -0.9 and +0.9 rad, shoulder forward,
 /// elbow bent (the arm sweeps in front of its base).
-fn start_goal() -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn start_goal() -> (Vec<f64>, Vec<f64>) {
     let a = vec![-0.9, 0.5, 0.0, -1.6, 0.0, 1.8, 0.8];
     let mut b = a.clone();
     b[0] = 0.9;
@@ -506,7 +506,7 @@ fn a_moving_obstacle_crossing_the_path_is_avoided_when_predicted_and_hit_by_none
     );
 }
 
-fn standing(x: f64, y: f64, frames: usize) -> Motion {
+pub(crate) fn standing(x: f64, y: f64, frames: usize) -> Motion {
     let m = walker(x, y, 0.0);
     let f = m.frame(m.frames() - 1).to_vec();
     Motion::new(17, (0..frames).flat_map(|_| f.iter().copied()).collect())
@@ -542,7 +542,14 @@ fn nan_and_infinity_never_reach_the_motors() {
     };
     for condition in [Condition::BnnOms, Condition::BnnMean, Condition::Seq2seq] {
         let fallback = planner.config().fallback;
-        let input = condition_input(condition, &observed, Some(&prediction), None, true, fallback);
+        let input = condition_input(
+            condition,
+            &observed,
+            Some(&prediction),
+            None,
+            true,
+            fallback,
+        );
         let out = planner.plan(&state, &b, &input);
         assert!(
             out.fallback_reason.is_some(),
@@ -576,129 +583,4 @@ fn nan_and_infinity_never_reach_the_motors() {
     let c = guard.filter(&[f64::NAN; 7], &[0.0; 7]);
     assert!(c.q.iter().all(|v| v.is_finite()) && c.qd.iter().all(|v| *v == 0.0));
     assert_eq!(guard.rejected(), before + 1);
-}
-
-#[test]
-fn a_umd_rejection_triggers_the_configured_fallback() {
-    let robot = panda();
-    let (a, b) = start_goal();
-    let observed = standing(1.5, 0.0, 10);
-    let future = standing(1.5, 0.0, 50);
-    // A σ small enough that T* covers the whole horizon.
-    let prediction = Prediction {
-        sigma: Some(vec![vec![Vector3::new(1e-4, 1e-4, 1e-4); 50 * 17]]),
-        ..Prediction::deterministic(future)
-    };
-    let state = RobotState {
-        q: a.clone(),
-        qd: vec![0.0; 7],
-        time: 0.0,
-    };
-    for (fallback, source) in [
-        (Fallback::ProtectiveStop, PlanSource::ProtectiveStop),
-        (Fallback::SlowDown { factor: 0.3 }, PlanSource::SlowDown),
-        (
-            Fallback::ReactiveInflated { inflation: 0.3 },
-            PlanSource::ReactiveInflated,
-        ),
-        (
-            Fallback::ConstantVelocity { inflation: 0.1 },
-            PlanSource::ConstantVelocityFallback,
-        ),
-    ] {
-        let config = PlannerConfig {
-            fallback,
-            ..Default::default()
-        };
-        let mut planner = Planner::new(robot.clone(), config).unwrap();
-        let rejected = condition_input(Condition::BnnOms, &observed, Some(&prediction), None, false, fallback);
-        let out = planner.plan(&state, &b, &rejected);
-        assert!(out.umd_rejected);
-        assert_eq!(
-            out.plan.source, source,
-            "{fallback:?}: {:?}",
-            out.fallback_reason
-        );
-        if let Fallback::SlowDown { factor } = fallback {
-            for w in out.plan.q.windows(2) {
-                for ((b, a), limit) in w[1].iter().zip(&w[0]).zip(&robot.limits.velocity) {
-                    let v = (b - a).abs() / DT;
-                    assert!(v <= factor * limit + 1e-6);
-                }
-            }
-        }
-        // Accepted: the primary plan.
-        let accepted = condition_input(Condition::BnnOms, &observed, Some(&prediction), None, true, fallback);
-        let out = planner.plan(&state, &b, &accepted);
-        assert!(!out.umd_rejected);
-        assert_eq!(
-            out.plan.source,
-            PlanSource::Optimised,
-            "{:?}",
-            out.fallback_reason
-        );
-    }
-    assert!(
-        Planner::new(
-            robot,
-            PlannerConfig {
-                fallback: Fallback::SlowDown { factor: 0.0 },
-                ..Default::default()
-            }
-        )
-        .is_err()
-    );
-}
-
-#[test]
-fn conditions_parse_and_missing_inputs_are_errors() {
-    for c in Condition::ALL {
-        assert_eq!(c.as_str().parse::<Condition>().unwrap(), c);
-    }
-    let err = "bnn".parse::<Condition>().unwrap_err();
-    assert!(err.contains("bnn-oms"), "{err}");
-    // A learned condition without its model is an error naming it.
-    let observed = standing(1.2, 0.0, 10);
-    let forecaster = Forecaster::new(Condition::BnnOms, None, 8, None, 50, Fallback::default());
-    let e = forecaster
-        .forecast(Some(&observed), |_| observed.clone(), 0)
-        .err()
-        .expect("bnn-oms without a model");
-    assert!(e.to_string().contains("bnn-oms"), "{e}");
-}
-
-/// A predictor that returns a fixed prediction (a stand-in for a learned model).
-struct Fixed(Prediction);
-
-impl Predictor for Fixed {
-    fn name(&self) -> String {
-        "fixed".into()
-    }
-    fn predict(&self, _: &Motion, _: &PredictRequest) -> Result<Prediction, PredictError> {
-        Ok(self.0.clone())
-    }
-}
-
-/// What `condition` hands the planner for `observed`: `prediction` stands
-/// in for its learned model, the UMD accepts (`accept`) or rejects
-/// everything, `truth` is the oracle's future.
-fn condition_input(
-    condition: Condition,
-    observed: &Motion,
-    prediction: Option<&Prediction>,
-    truth: Option<&Motion>,
-    accept: bool,
-    fallback: Fallback,
-) -> PlanInput {
-    let model = prediction.map(|p| Arc::new(Fixed(p.clone())) as Arc<dyn Predictor>);
-    let selector = Selector {
-        umd_threshold: if accept { f64::INFINITY } else { f64::NEG_INFINITY },
-        oms: OmsConfig::default(),
-    };
-    let forecaster = Forecaster::new(condition, model, 1, Some(selector), DEFAULT_WAYPOINTS, fallback);
-    let future = |_| truth.cloned().unwrap_or_else(|| observed.clone());
-    forecaster
-        .forecast(Some(observed), future, 0)
-        .unwrap_or_else(|e| panic!("{condition}: {e}"))
-        .input
 }

@@ -30,8 +30,7 @@ fn episode(
     options: &EpisodeOptions,
 ) -> EpisodeMetrics {
     let e = Episode::new(Arc::new(spec.clone()), c, seed);
-    run_episode(&e, &RunContext::new(None), options)
-    .unwrap_or_else(|e| panic!("{c}: {e}"))
+    run_episode(&e, &RunContext::new(None), options).unwrap_or_else(|e| panic!("{c}: {e}"))
 }
 
 /// Everything but the wall-clock latencies.
@@ -106,8 +105,8 @@ fn the_recording_shows_what_each_replan_decided() {
 fn setup_error(spec: &ScenarioSpec, c: Condition) -> String {
     let e = Episode::new(Arc::new(spec.clone()), c, 1);
     run_episode(&e, &RunContext::new(None), &EpisodeOptions::default())
-    .unwrap_err()
-    .to_string()
+        .unwrap_err()
+        .to_string()
 }
 
 #[test]

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use crate::common;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use safehri::motion::Motion;
+use safehri::motion::body::{SEGMENTS, SegmentEnds, capsules};
 use safehri::motion::synth::{SynthAction, SynthScript};
 use safehri::robot::{LoadOptions, RobotModel, load_urdf};
-use safehri::motion::body::{SEGMENTS, SegmentEnds, capsules};
 use safehri::scenario::replay::{ReplayHuman, ReplaySpec, build_world, run};
 use safehri::sim::ssm::protective_distance;
 use safehri::sim::{
