@@ -140,10 +140,12 @@ pub fn human_motion(
     let full = source_motion(h, data).map_err(human_error)?;
     let first = (h.start_s * FPS).round() as usize;
     let last = match h.duration_s {
-        Some(d) => (first + (d * FPS).round() as usize).min(full.frames()),
+        Some(d) => first
+            .saturating_add((d * FPS).round() as usize)
+            .min(full.frames()),
         None => full.frames(),
     };
-    if first + 2 > last {
+    if first.saturating_add(2) > last {
         return Err(human_error(format!(
             "the person's motion has {} frames; start_s leaves none",
             full.frames()

@@ -584,3 +584,33 @@ fn nan_and_infinity_never_reach_the_motors() {
     assert!(c.q.iter().all(|v| v.is_finite()) && c.qd.iter().all(|v| *v == 0.0));
     assert_eq!(guard.rejected(), before + 1);
 }
+
+#[test]
+fn without_the_qp_the_planner_returns_chomps_plan() {
+    let robot = panda();
+    let (a, b) = start_goal();
+    let state = RobotState {
+        q: a.clone(),
+        qd: vec![0.0; 7],
+        time: 0.0,
+    };
+    let human = standing(1.2, 0.0, 10);
+    let config = PlannerConfig {
+        refine_with_qp: false,
+        ..Default::default()
+    };
+    let fallback = config.fallback;
+    let input = condition_input(Condition::Reactive, &human, None, None, true, fallback);
+    let mut alone = Planner::new(robot.clone(), config).unwrap();
+    let out = alone.plan(&state, &b, &input);
+    assert_eq!(
+        out.plan.source,
+        PlanSource::Optimised,
+        "{:?}",
+        out.fallback_reason
+    );
+    assert!(out.qp.is_none() && out.qp_ms == 0.0 && out.chomp.is_some());
+    let mut refined = Planner::new(robot, PlannerConfig::default()).unwrap();
+    let with_qp = refined.plan(&state, &b, &input);
+    assert!(with_qp.qp.is_some());
+}

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use safehri::scenario::runner::{EpisodeOptions, RunContext, run_episode};
-use safehri::scenario::{Condition, Episode, EpisodeMetrics, ScenarioSpec};
+use safehri::scenario::{Condition, Episode, EpisodeMetrics, RunError, ScenarioSpec};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -102,11 +102,9 @@ fn the_recording_shows_what_each_replan_decided() {
 }
 
 /// The error of an episode that must not start.
-fn setup_error(spec: &ScenarioSpec, c: Condition) -> String {
+fn setup_error(spec: &ScenarioSpec, c: Condition) -> RunError {
     let e = Episode::new(Arc::new(spec.clone()), c, 1);
-    run_episode(&e, &RunContext::new(None), &EpisodeOptions::default())
-        .unwrap_err()
-        .to_string()
+    run_episode(&e, &RunContext::new(None), &EpisodeOptions::default()).unwrap_err()
 }
 
 #[test]
@@ -114,10 +112,56 @@ fn a_goal_out_of_reach_is_refused_with_its_place() {
     let mut spec = demo(1.0);
     spec.task.goals[1].position = Some([3.0, 0.0, 1.0]);
     let err = setup_error(&spec, Condition::None);
+    assert!(matches!(err, RunError::Task { .. }), "{err:?}");
+    let err = err.to_string();
     assert!(
-        err.contains("task.goals[1]") && err.contains("out of reach"),
+        err.contains(&spec.name) && err.contains("task.goals[1]") && err.contains("out of reach"),
         "{err}"
     );
+}
+
+#[test]
+fn errors_name_their_source_and_the_scenario() {
+    let mut spec = demo(1.0);
+    spec.robot.urdf = root().join("robots/no-such-arm.urdf");
+    let err = setup_error(&spec, Condition::None);
+    assert!(matches!(err, RunError::Robot { .. }), "{err:?}");
+    assert!(err.to_string().contains("no-such-arm.urdf"), "{err}");
+
+    let mut spec = demo(1.0);
+    spec.predictor.model = Some(root().join("models/no-such-model"));
+    let err = setup_error(&spec, Condition::BnnMean);
+    assert!(matches!(err, RunError::Model { .. }), "{err:?}");
+
+    let mut spec = demo(1.0);
+    spec.humans[0].start_s = 1e6;
+    let err = setup_error(&spec, Condition::None);
+    assert!(matches!(err, RunError::Human { .. }), "{err:?}");
+    assert!(err.to_string().contains(&spec.name), "{err}");
+
+    let e = Episode {
+        condition: "bnn".into(),
+        ..Episode::new(Arc::new(demo(1.0)), Condition::None, 1)
+    };
+    let err = run_episode(&e, &RunContext::new(None), &EpisodeOptions::default()).unwrap_err();
+    assert!(matches!(err, RunError::Condition { .. }), "{err:?}");
+    assert!(err.to_string().contains("bnn-oms"), "{err}");
+}
+
+#[test]
+fn without_the_qp_chomp_plans_alone() {
+    let mut spec = demo(2.0);
+    spec.planner.qp = false;
+    let with_qp = episode(
+        &demo(2.0),
+        Condition::Reactive,
+        1,
+        &EpisodeOptions::default(),
+    );
+    let alone = episode(&spec, Condition::Reactive, 1, &EpisodeOptions::default());
+    assert_eq!(alone.replans, with_qp.replans);
+    // Without the QP's repair the plans differ, so the arm moves differently.
+    assert_ne!(alone.path_length_m, with_qp.path_length_m);
 }
 
 #[test]
@@ -125,7 +169,7 @@ fn the_paper_method_needs_a_calibrated_model() {
     let mut spec = demo(1.0);
     // fmp-p025 is shipped without a UMD threshold.
     spec.predictor.model = Some(root().join("models/fmp-p025"));
-    let err = setup_error(&spec, Condition::BnnOms);
+    let err = setup_error(&spec, Condition::BnnOms).to_string();
     assert!(
         err.contains("UMD threshold") && err.contains("calibrate"),
         "{err}"
