@@ -50,7 +50,7 @@ pub struct Shard {
 impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let err = || format!("--shard {s}: expected i/n with 0 <= i < n (e.g. 0/4)");
+        let err = || format!("shard '{s}': expected i/n with 0 <= i < n (e.g. 0/4)");
         let (i, n) = s.split_once('/').ok_or_else(err)?;
         let (index, count) = (
             i.trim().parse().map_err(|_| err())?,

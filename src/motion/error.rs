@@ -65,7 +65,7 @@ pub enum MotionError {
         path: PathBuf,
     },
     /// The data folder does not exist or is not a folder.
-    #[error("{}: data folder not found (set --data or SAFEHRI_DATA to the folder holding S1, S5, ... S11)", path.display())]
+    #[error("{}: data folder not found (the data folder, or SAFEHRI_DATA, must hold S1, S5, ... S11)", path.display())]
     MissingFolder {
         /// The folder.
         path: PathBuf,

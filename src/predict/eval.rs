@@ -106,22 +106,22 @@ impl EvalConfig {
     /// Checks horizons and the predictor's joint set against the request.
     pub fn validate(&self, predictor: &dyn Predictor) -> Result<Vec<usize>, EvalError> {
         if self.horizons_ms.is_empty() {
-            return Err(EvalError::Config("--horizons-ms: no horizons given".into()));
+            return Err(EvalError::Config("horizons_ms: no horizons given".into()));
         }
         if self.samples == 0 {
-            return Err(EvalError::Config("--samples must be at least 1".into()));
+            return Err(EvalError::Config("samples must be at least 1".into()));
         }
         let mut frames = Vec::new();
         for &h in &self.horizons_ms {
             if h == 0 || h % MS_PER_FRAME != 0 {
                 return Err(EvalError::Config(format!(
-                    "--horizons-ms: {h} ms is not a positive multiple of {MS_PER_FRAME} ms (one frame at 25 fps)"
+                    "horizons_ms: {h} ms is not a positive multiple of {MS_PER_FRAME} ms (one frame at 25 fps)"
                 )));
             }
             let k = (h / MS_PER_FRAME) as usize;
             if k > self.predicted {
                 return Err(EvalError::Config(format!(
-                    "--horizons-ms: {h} ms is past the {} predicted frames ({} ms)",
+                    "horizons_ms: {h} ms is past the {} predicted frames ({} ms)",
                     self.predicted,
                     self.predicted as u32 * MS_PER_FRAME
                 )));
@@ -132,7 +132,7 @@ impl EvalConfig {
             && set != self.joints
         {
             return Err(EvalError::Config(format!(
-                "{} predicts the {}-joint set; evaluate it with --joints {}",
+                "{} predicts the {}-joint set; evaluate it on the {}-joint set",
                 predictor.name(),
                 set.len(),
                 set.len()

@@ -59,14 +59,14 @@ impl std::str::FromStr for ReplayHuman {
         }
         let number = |sub: &str| {
             sub.parse::<u32>()
-                .map_err(|_| format!("--human {s}: subaction '{sub}' is not a number"))
+                .map_err(|_| format!("person '{s}': subaction '{sub}' is not a number"))
         };
         if let Some(rest) = s.strip_prefix("synth:") {
             let (action, sub) = rest.split_once(':').unwrap_or((rest, "1"));
             let subaction = number(sub)?;
             if SyntheticSet::script(action, subaction).is_none() {
                 return Err(format!(
-                    "--human {s}: unknown synthetic sequence; known actions: {}",
+                    "person '{s}': unknown synthetic sequence; known actions: {}",
                     SyntheticSet.actions().join(", ")
                 ));
             }
@@ -83,11 +83,11 @@ impl std::str::FromStr for ReplayHuman {
                 ));
             }
             return Err(format!(
-                "--human {s}: expected h36m:SUBJECT/ACTION/SUBACTION"
+                "person '{s}': expected h36m:SUBJECT/ACTION/SUBACTION"
             ));
         }
         Err(format!(
-            "--human {s}: expected none, stand, synth:ACTION[:SUB] or h36m:SUBJECT/ACTION/SUB"
+            "person '{s}': expected none, stand, synth:ACTION[:SUB] or h36m:SUBJECT/ACTION/SUB"
         ))
     }
 }

@@ -574,7 +574,7 @@ fn the_replay_command_reports_contacts_and_writes_json_and_a_recording() {
     assert!(std::fs::metadata(&rrd).unwrap().len() > 1000);
     // Bad input: a clear message, a non-zero exit, no panic.
     for (args, needle) in [
-        (vec!["--human", "walk"], "--human walk"),
+        (vec!["--human", "walk"], "person 'walk'"),
         (vec!["--hold", "1,2,3"], "--hold"),
         (vec!["--mode", "ghost"], "ghost"),
     ] {

@@ -203,7 +203,7 @@ impl LearnedPredictor {
         };
         if observed.joints() != JOINTS {
             return Err(bad(format!(
-                "predicts the 17-joint set; got {} joints (use --joints 17)",
+                "predicts the 17-joint set; got {} joints",
                 observed.joints()
             )));
         }
