@@ -30,6 +30,7 @@ use crate::robot::urdf::ColliderInfo;
 use crate::sim::human::SEGMENTS;
 use crate::sim::{Monitor, TickSink, World};
 
+pub mod readback;
 mod replan;
 pub use replan::{MAX_DRAWN_SAMPLES, ReplanRecord};
 

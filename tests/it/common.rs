@@ -4,22 +4,20 @@ use std::path::PathBuf;
 
 use safehri::motion::dataset::H36mFolder;
 
-/// The Human3.6M folder ($SAFEHRI_DATA, else ../shared/data/h36m beside the
-/// repository), or `None` after printing a clear skip notice.
-pub fn h36m(test: &str) -> Option<H36mFolder> {
-    let path = std::env::var_os("SAFEHRI_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/h36m"));
-    match H36mFolder::open(&path) {
-        Ok(f) => Some(f),
-        Err(_) => {
-            eprintln!(
-                "SKIPPED {test}: Human3.6M not found at {} (set SAFEHRI_DATA)",
-                path.display()
-            );
-            None
-        }
-    }
+/// Why a data test is ignored: the reason every data test gives in
+/// `#[cfg_attr(not(h36m), ignore = "...")]` (build.rs sets `cfg(h36m)` when
+/// the folder is there), and what [`h36m`] says when called without it.
+pub const NEEDS_H36M: &str = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)";
+
+/// The Human3.6M folder build.rs found ($SAFEHRI_DATA, else
+/// ../shared/data/h36m beside the repository). Only tests that run under
+/// `cfg(h36m)` call it; elsewhere (`--ignored` without the data) it panics
+/// with [`NEEDS_H36M`].
+pub fn h36m() -> H36mFolder {
+    let path = option_env!("SAFEHRI_H36M_DIR").unwrap_or_else(|| {
+        panic!("{NEEDS_H36M}: build.rs found none (after adding it at the default place, touch build.rs)")
+    });
+    H36mFolder::open(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e} ({NEEDS_H36M})"))
 }
 
 /// A committed test-data file under tests/data.
@@ -48,4 +46,28 @@ pub fn succeed(cmd: &mut std::process::Command) -> std::process::Output {
 pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// scenarios/demo.toml cut to `seconds` and seed 1, written into `dir` with
+/// its robot paths made absolute (for `safehri run` from any folder).
+pub fn short_demo(dir: &std::path::Path, seconds: f64) -> PathBuf {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios/demo.toml"))
+        .unwrap()
+        .replace("../robots/", &format!("{}/robots/", root.display()))
+        .lines()
+        .map(|l| {
+            if l.starts_with("seeds =") {
+                "seeds = [1]".to_string()
+            } else if l.starts_with("duration_s =") {
+                format!("duration_s = {seconds:?}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let file = dir.join("short-demo.toml");
+    std::fs::write(&file, text).unwrap();
+    file
 }

@@ -11,10 +11,9 @@ use safehri::predict::eval::{EvalConfig, evaluate};
 use crate::common::{h36m, test_data};
 
 #[test]
+#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
 fn zero_velocity_matches_the_numpy_reference() {
-    let Some(data) = h36m("zero_velocity_matches_the_numpy_reference") else {
-        return;
-    };
+    let data = h36m();
     let reference = test_data("reference_mpjpe_S11.json");
     let horizons: Vec<u32> = reference["horizons_ms"]
         .as_array()

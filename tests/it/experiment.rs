@@ -224,19 +224,28 @@ fn reports_aggregate_with_intervals_and_paired_tests() {
     assert_eq!(back, report);
     assert!(report.markdown().contains("| bnn-oms | 20 | 0.10"));
     assert_eq!(report.csv().lines().count(), 1 + 5 * 3);
-    // Plots, when a font is available (the test machine has DejaVu).
-    match safehri::experiment::plots::write_plots(&report, &dir.path().join("plots")) {
-        Ok(files) => {
-            assert_eq!(files.len(), 6, "{files:?}");
-            for f in files {
-                assert!(
-                    std::fs::metadata(&f).unwrap().len() > 1000,
-                    "{} is too small",
-                    f.display()
-                );
-            }
-        }
-        Err(e) => eprintln!("SKIPPED plots: {e}"),
+}
+
+#[test]
+#[cfg_attr(
+    not(plot_font),
+    ignore = "needs a TrueType font for the plots (fonts-dejavu-core, or SAFEHRI_FONT)"
+)]
+fn reports_draw_their_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let episodes = load(&suite_files(dir.path()));
+    let out = dir.path().join("out");
+    run_episodes(&episodes, &stand_in(None), &out, 2, false).unwrap();
+    let report = Report::from_episodes(&collect_episodes(&out).unwrap());
+    let files = safehri::experiment::plots::write_plots(&report, &dir.path().join("plots"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(files.len(), 6, "{files:?}");
+    for f in files {
+        assert!(
+            std::fs::metadata(&f).unwrap().len() > 1000,
+            "{} is too small",
+            f.display()
+        );
     }
 }
 

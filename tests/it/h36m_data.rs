@@ -21,10 +21,9 @@ fn max_bone_error(m: &Motion) -> f64 {
 }
 
 #[test]
+#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
 fn every_bone_keeps_its_length_in_every_frame_of_every_file() {
-    let Some(data) = h36m("every_bone_keeps_its_length_in_every_frame_of_every_file") else {
-        return;
-    };
+    let data = h36m();
     let files = data.all_files().unwrap();
     assert!(
         files.len() > 100,
@@ -44,10 +43,9 @@ fn every_bone_keeps_its_length_in_every_frame_of_every_file() {
 }
 
 #[test]
+#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
 fn static_and_coincident_joints_hold() {
-    let Some(data) = h36m("static_and_coincident_joints_hold") else {
-        return;
-    };
+    let data = h36m();
     for action in ["walking", "eating", "sitting", "greeting"] {
         let seq = data.read("S11", action, 1).unwrap();
         let local = seq.motion(FrameConvention::Local);
@@ -85,10 +83,9 @@ fn root_speed(m: &Motion) -> f64 {
 }
 
 #[test]
+#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
 fn global_walking_has_plausible_speeds() {
-    let Some(data) = h36m("global_walking_has_plausible_speeds") else {
-        return;
-    };
+    let data = h36m();
     let reference = test_data("reference_mpjpe_S11.json");
     let numpy = reference["sanity"]["global_mean_horizontal_root_speed_mps"]
         .as_object()
@@ -129,10 +126,9 @@ fn global_walking_has_plausible_speeds() {
 }
 
 #[test]
+#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
 fn people_stand_upright_in_the_world_frame() {
-    let Some(data) = h36m("people_stand_upright_in_the_world_frame") else {
-        return;
-    };
+    let data = h36m();
     let m = data
         .read("S11", "walking", 1)
         .unwrap()

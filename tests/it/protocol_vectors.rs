@@ -95,10 +95,9 @@ fn mao256_windows_match_numpy() {
 }
 
 #[test]
+#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
 fn s11_lengths_match_the_vectors() {
-    let Some(data) = h36m("s11_lengths_match_the_vectors") else {
-        return;
-    };
+    let data = h36m();
     let v = test_data("protocol_vectors.json");
     for (action, a) in v["srnn8"]["actions"].as_object().unwrap() {
         for (sub, key) in [(1, "T1"), (2, "T2")] {

@@ -1,57 +1,40 @@
-//! Rerun recordings, read back with the official Python SDK (`rerun-sdk`,
-//! see .ci/requirements.txt).
+//! Rerun recordings, read back with the rerun crate
+//! (`safehri::record::readback`); and, as an extra that needs the official
+//! Python SDK (`rerun-sdk`, .ci/requirements.txt), read back again with it
+//! to show both readers see the same recording. `.ci/run` installs the SDK
+//! and runs the extra with `cargo test --release -- --ignored python_sdk`.
 
-use std::path::PathBuf;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use safehri::sim::replay::{HumanSource, ReplaySpec, run};
+use safehri::record::readback::{EntityContent, RecordingContent};
+use safehri::sim::replay::{HumanSource, ReplayReport, ReplaySpec, run};
 use safehri::sim::{ArmMode, JointPath, Placement, SsmParams, WorldConfig};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Prints, per entity of an .rrd file, its rows, whether it is static, its
-/// timelines and its ticks, as JSON.
-pub const CHECK: &str = r#"
-import json, sys
-from rerun.experimental import RrdReader
-store = RrdReader(sys.argv[1]).store()
-out = {}
-for chunk in store.stream().to_chunks():
-    path = str(chunk.entity_path)
-    e = out.setdefault(path, {"rows": 0, "static": False, "timelines": [], "ticks": []})
-    e["rows"] += chunk.num_rows
-    e["static"] = e["static"] or chunk.is_static
-    for t in chunk.timeline_names:
-        if t not in e["timelines"]:
-            e["timelines"].append(t)
-    if "tick" in chunk.timeline_names:
-        batch = chunk.to_record_batch()
-        e["ticks"] += [int(v) for v in batch.column(batch.schema.get_field_index("tick")).to_pylist()]
-print(json.dumps(out))
-"#;
-
-/// Reads `file` back with the Rerun SDK into the summary of [`CHECK`].
-pub fn read_back(file: &std::path::Path) -> serde_json::Value {
-    let out = Command::new("python3")
-        .arg("-c")
-        .arg(CHECK)
-        .arg(file)
-        .output()
-        .expect("python3 must be installed with rerun-sdk (pip install -r .ci/requirements.txt)");
-    assert!(
-        out.status.success(),
-        "reading the recording with rerun-sdk failed (pip install -r .ci/requirements.txt): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+/// Reads `file` back with the rerun crate.
+pub fn read_back(file: &Path) -> RecordingContent {
+    RecordingContent::read(file).unwrap_or_else(|e| panic!("{e}"))
 }
 
-#[test]
-fn a_recording_reads_back_with_the_python_sdk() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("swing.rrd");
+/// The entity at `path` of `content`, or a panic listing the entities there are.
+pub fn entity<'a>(content: &'a RecordingContent, path: &str) -> &'a EntityContent {
+    content.entity(path).unwrap_or_else(|| {
+        panic!(
+            "no entity {path} in {:?}",
+            content.entities.keys().collect::<Vec<_>>()
+        )
+    })
+}
+
+/// A swing arm sweeping through a person standing in its way for 1 s
+/// (500 ticks), every 5th tick recorded into `dir`/swing.rrd.
+fn record_swing(dir: &Path) -> (ReplayReport, PathBuf) {
+    let file = dir.join("swing.rrd");
     let start = -std::f64::consts::FRAC_PI_2;
     let spec = ReplaySpec {
         robot: root().join("tests/fixtures/urdf/swing_arm.urdf"),
@@ -74,49 +57,167 @@ fn a_recording_reads_back_with_the_python_sdk() {
         ssm: SsmParams::default(),
         record: Some((file.clone(), 5)),
     };
-    let report = run(&spec).unwrap();
-    let recorded = report.recorded_ticks.unwrap();
+    (run(&spec).unwrap(), file)
+}
+
+#[test]
+fn a_recording_reads_back_with_its_entities_timelines_and_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let (report, file) = record_swing(dir.path());
+    let recorded = report.recorded_ticks.unwrap() as usize;
     // Every 5th of 500 ticks, plus the first and the ticks where contacts start or end.
     assert!((100..120).contains(&recorded), "{recorded}");
     assert!(report.summary.robot_human_contacts > 0);
     let v = read_back(&file);
-    let entity = |p: &str| v.get(p).unwrap_or_else(|| panic!("no entity {p} in {}", v));
     for link in ["base", "arm"] {
-        let e = entity(&format!("/world/robot/{link}"));
-        assert_eq!(e["rows"].as_u64().unwrap(), recorded, "{link}");
-    }
-    entity("/world/robot/arm/geometry/0");
-    let human = entity("/world/human0");
-    assert_eq!(human["rows"].as_u64().unwrap(), recorded);
-    let ticks: Vec<u64> = human["ticks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| t.as_u64().unwrap())
-        .collect();
-    assert_eq!(ticks.len() as u64, recorded);
-    assert_eq!(*ticks.iter().max().unwrap(), 500);
-    for t in ["tick", "sim_time"] {
-        assert!(
-            human["timelines"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|x| x == t),
-            "timeline {t}"
+        assert_eq!(
+            entity(&v, &format!("/world/robot/{link}")).rows,
+            recorded,
+            "{link}"
         );
     }
-    assert_eq!(
-        entity("/metrics/clearance")["rows"].as_u64().unwrap(),
-        recorded
+    entity(&v, "/world/robot/arm/geometry/0");
+    let human = entity(&v, "/world/human0");
+    assert_eq!(human.rows, recorded);
+    assert_eq!(human.ticks.len(), recorded);
+    assert_eq!(human.ticks.iter().max(), Some(&500));
+    assert!(human.ticks.contains(&0), "the first tick is recorded");
+    assert!(
+        human.ticks.iter().filter(|&&t| t % 5 != 0).count() > 0,
+        "contact ticks off the every-5th grid are recorded too"
     );
-    entity("/metrics/ssm_margin");
-    let events = entity("/events")["rows"].as_u64().unwrap();
-    assert_eq!(
-        events as usize,
-        report.summary.events.len() * 2,
-        "a start and an end per event"
+    for t in ["tick", "sim_time"] {
+        assert!(human.timelines.contains(t), "timeline {t}");
+    }
+    assert!(!human.is_static);
+    // The clearance of every recorded tick: never below the monitor's minimum
+    // (over all ticks), reached or crossed at the recorded contact start.
+    let clearance = entity(&v, "/metrics/clearance");
+    assert_eq!(clearance.rows, recorded);
+    assert_eq!(clearance.scalars.len(), recorded);
+    let lowest = clearance.scalars.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        lowest >= report.summary.min_clearance,
+        "{lowest} < {}",
+        report.summary.min_clearance
     );
-    let table = entity("/world/env/table/table");
-    assert!(table["static"].as_bool().unwrap());
+    assert!(lowest <= 0.0, "the contact shows in the clearance: {lowest}");
+    assert_eq!(entity(&v, "/metrics/ssm_margin").scalars.len(), recorded);
+    // A start and an end per event, as text.
+    let events = entity(&v, "/events");
+    let n = report.summary.events.len();
+    assert_eq!(events.rows, n * 2, "a start and an end per event");
+    let starts = events
+        .texts
+        .iter()
+        .filter(|t| t.starts_with("contact start"))
+        .count();
+    let ends = events
+        .texts
+        .iter()
+        .filter(|t| t.starts_with("contact end"))
+        .count();
+    assert_eq!((starts, ends), (n, n), "{:?}", events.texts);
+    let table = entity(&v, "/world/env/table/table");
+    assert!(table.is_static);
+    assert!(table.ticks.is_empty());
+}
+
+#[test]
+fn a_file_that_is_not_a_recording_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("not.rrd");
+    std::fs::write(&file, "not a recording").unwrap();
+    let err = RecordingContent::read(&file).unwrap_err().to_string();
+    assert!(
+        err.contains("not.rrd") && err.contains("cannot read the Rerun recording"),
+        "{err}"
+    );
+    let missing = RecordingContent::read(&dir.path().join("missing.rrd")).unwrap_err();
+    assert!(missing.to_string().contains("missing.rrd"), "{missing}");
+}
+
+/// Prints, per entity of an .rrd file, its rows, whether it is static, its
+/// timelines and its ticks, as JSON, read with the Rerun Python SDK.
+const PYTHON_CHECK: &str = r#"
+import json, sys
+from rerun.experimental import RrdReader
+store = RrdReader(sys.argv[1]).store()
+out = {}
+for chunk in store.stream().to_chunks():
+    path = str(chunk.entity_path)
+    e = out.setdefault(path, {"rows": 0, "static": False, "timelines": [], "ticks": []})
+    e["rows"] += chunk.num_rows
+    e["static"] = e["static"] or chunk.is_static
+    for t in chunk.timeline_names:
+        if t not in e["timelines"]:
+            e["timelines"].append(t)
+    if "tick" in chunk.timeline_names:
+        batch = chunk.to_record_batch()
+        e["ticks"] += [int(v) for v in batch.column(batch.schema.get_field_index("tick")).to_pylist()]
+print(json.dumps(out))
+"#;
+
+/// Asserts that the Python SDK reads `file` as the rerun crate does: the
+/// same entities, and for each the same rows, static flag, timelines and ticks.
+fn python_sdk_agrees(file: &Path) {
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(PYTHON_CHECK)
+        .arg(file)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "reading the recording with rerun-sdk failed (pip install -r .ci/requirements.txt): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rust = read_back(file);
+    let py_entities: BTreeSet<&str> = py.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+    let rust_entities: BTreeSet<&str> = rust.entities.keys().map(|k| k.as_str()).collect();
+    assert_eq!(py_entities, rust_entities, "{}", file.display());
+    for (path, e) in &rust.entities {
+        let p = &py[path.as_str()];
+        assert_eq!(p["rows"].as_u64(), Some(e.rows as u64), "{path}: rows");
+        assert_eq!(p["static"].as_bool(), Some(e.is_static), "{path}: static");
+        let timelines: BTreeSet<String> = p["timelines"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t.as_str().unwrap().to_string())
+            .collect();
+        assert_eq!(timelines, e.timelines, "{path}: timelines");
+        let mut py_ticks: Vec<i64> = p["ticks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t.as_i64().unwrap())
+            .collect();
+        let mut ticks = e.ticks.clone();
+        py_ticks.sort_unstable();
+        ticks.sort_unstable();
+        assert_eq!(py_ticks, ticks, "{path}: ticks");
+    }
+}
+
+#[test]
+#[ignore = "needs the Rerun Python SDK (pip install -r .ci/requirements.txt); run: cargo test --release -- --ignored python_sdk"]
+fn recordings_read_back_the_same_with_the_python_sdk() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, swing) = record_swing(dir.path());
+    python_sdk_agrees(&swing);
+    // An episode with the planner in the loop: what each replan decided.
+    let scenario = super::common::short_demo(dir.path(), 2.0);
+    let episode = dir.path().join("oms.rrd");
+    super::common::succeed(
+        Command::new(env!("CARGO_BIN_EXE_safehri"))
+            .current_dir(root())
+            .arg("run")
+            .arg(&scenario)
+            .args(["--conditions", "bnn-oms", "--record"])
+            .arg(&episode),
+    );
+    entity(&read_back(&episode), "/plan/umd_accepted");
+    python_sdk_agrees(&episode);
 }

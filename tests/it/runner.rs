@@ -88,24 +88,40 @@ fn the_recording_shows_what_each_replan_decided() {
     };
     let m = episode(&spec, Condition::BnnOms, 1, &options);
     let v = super::record::read_back(&file);
-    let rows = |p: &str| {
-        v.get(p).unwrap_or_else(|| panic!("no entity {p} in {v}"))["rows"]
-            .as_u64()
-            .unwrap() as usize
-    };
+    let e = |p: &str| super::record::entity(&v, p);
     // One entry per replan for the per-replan series.
-    assert_eq!(rows("/plan/umd_accepted"), m.replans);
-    assert_eq!(rows("/plan/t_star_s"), m.replans);
-    assert_eq!(rows("/world/prediction/samples"), m.replans);
-    assert_eq!(rows("/world/plan/tool_path"), m.replans);
-    assert!(rows("/plan/chomp_cost") > 0);
+    assert_eq!(e("/plan/umd_accepted").rows, m.replans);
+    assert_eq!(e("/plan/t_star_s").rows, m.replans);
+    assert_eq!(e("/world/prediction/samples").rows, m.replans);
+    assert_eq!(e("/world/plan/tool_path").rows, m.replans);
+    assert!(e("/plan/chomp_cost").rows > 0);
     // Accepted replans draw the selected sample's λσ volumes.
     assert_eq!(
-        rows("/world/prediction/selected"),
+        e("/world/prediction/selected").rows,
         m.replans,
         "selected-sample volumes missing"
     );
-    assert!(rows("/world/human0") > 0 && rows("/metrics/clearance") > 0);
+    assert!(e("/world/human0").rows > 0 && e("/metrics/clearance").rows > 0);
+    // The decisions read back are the ones the metrics counted: a 1 or a 0
+    // per replan, a warning per rejection, and T* averaging to its mean.
+    let accepted = &e("/plan/umd_accepted").scalars;
+    assert!(accepted.iter().all(|&a| a == 0.0 || a == 1.0), "{accepted:?}");
+    let rejected = accepted.iter().filter(|&&a| a == 0.0).count();
+    assert_eq!(rejected, m.umd_rejections);
+    let warnings = v.entity("/plan/events").map_or(0, |ev| {
+        ev.texts
+            .iter()
+            .filter(|t| t.starts_with("UMD rejected"))
+            .count()
+    });
+    assert_eq!(warnings, m.umd_rejections);
+    let t_star = &e("/plan/t_star_s").scalars;
+    assert_eq!(t_star.len(), m.replans);
+    let mean = t_star.iter().sum::<f64>() / m.replans as f64;
+    assert!((mean - m.t_star_mean_s).abs() < 1e-12, "{mean} vs {m:?}");
+    // Every replan tick is on the replan grid (5 Hz of 500 Hz physics).
+    let ticks = &e("/plan/umd_accepted").ticks;
+    assert!(ticks.iter().all(|t| t % 100 == 0), "{ticks:?}");
 }
 
 /// The error of an episode that must not start.
