@@ -11,7 +11,10 @@ use safehri::predict::eval::{EvalConfig, evaluate};
 use crate::common::{h36m, test_data};
 
 #[test]
-#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
 fn zero_velocity_matches_the_numpy_reference() {
     let data = h36m();
     let reference = test_data("reference_mpjpe_S11.json");

@@ -21,7 +21,10 @@ fn max_bone_error(m: &Motion) -> f64 {
 }
 
 #[test]
-#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
 fn every_bone_keeps_its_length_in_every_frame_of_every_file() {
     let data = h36m();
     let files = data.all_files().unwrap();
@@ -43,7 +46,10 @@ fn every_bone_keeps_its_length_in_every_frame_of_every_file() {
 }
 
 #[test]
-#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
 fn static_and_coincident_joints_hold() {
     let data = h36m();
     for action in ["walking", "eating", "sitting", "greeting"] {
@@ -83,7 +89,10 @@ fn root_speed(m: &Motion) -> f64 {
 }
 
 #[test]
-#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
 fn global_walking_has_plausible_speeds() {
     let data = h36m();
     let reference = test_data("reference_mpjpe_S11.json");
@@ -126,7 +135,10 @@ fn global_walking_has_plausible_speeds() {
 }
 
 #[test]
-#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
 fn people_stand_upright_in_the_world_frame() {
     let data = h36m();
     let m = data

@@ -95,7 +95,10 @@ fn mao256_windows_match_numpy() {
 }
 
 #[test]
-#[cfg_attr(not(h36m), ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)")]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
 fn s11_lengths_match_the_vectors() {
     let data = h36m();
     let v = test_data("protocol_vectors.json");

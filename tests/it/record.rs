@@ -95,13 +95,20 @@ fn a_recording_reads_back_with_its_entities_timelines_and_values() {
     let clearance = entity(&v, "/metrics/clearance");
     assert_eq!(clearance.rows, recorded);
     assert_eq!(clearance.scalars.len(), recorded);
-    let lowest = clearance.scalars.iter().copied().fold(f64::INFINITY, f64::min);
+    let lowest = clearance
+        .scalars
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     assert!(
         lowest >= report.summary.min_clearance,
         "{lowest} < {}",
         report.summary.min_clearance
     );
-    assert!(lowest <= 0.0, "the contact shows in the clearance: {lowest}");
+    assert!(
+        lowest <= 0.0,
+        "the contact shows in the clearance: {lowest}"
+    );
     assert_eq!(entity(&v, "/metrics/ssm_margin").scalars.len(), recorded);
     // A start and an end per event, as text.
     let events = entity(&v, "/events");

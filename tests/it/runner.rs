@@ -105,7 +105,10 @@ fn the_recording_shows_what_each_replan_decided() {
     // The decisions read back are the ones the metrics counted: a 1 or a 0
     // per replan, a warning per rejection, and T* averaging to its mean.
     let accepted = &e("/plan/umd_accepted").scalars;
-    assert!(accepted.iter().all(|&a| a == 0.0 || a == 1.0), "{accepted:?}");
+    assert!(
+        accepted.iter().all(|&a| a == 0.0 || a == 1.0),
+        "{accepted:?}"
+    );
     let rejected = accepted.iter().filter(|&&a| a == 0.0).count();
     assert_eq!(rejected, m.umd_rejections);
     let warnings = v.entity("/plan/events").map_or(0, |ev| {
