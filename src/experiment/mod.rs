@@ -1,8 +1,10 @@
 //! Experiments across episodes: statistics, suites, reports and regression
-//! checks.
+//! checks; the paper's prediction tables and uncertainty experiment.
 
 pub mod check;
 pub mod plots;
 pub mod report;
 pub mod stats;
 pub mod suite;
+pub mod tables;
+pub mod uncertainty;

@@ -1,0 +1,280 @@
+//! Benchmarks (figures, not pass/fail): `bench predict`, `bench train`,
+//! `bench load`, `bench plan` and `bench world`.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::{Args, Subcommand};
+
+use safehri::motion::dataset::H36mFolder;
+use safehri::sim::WorldConfig;
+
+use super::save_json;
+
+#[derive(Subcommand)]
+pub enum BenchCommand {
+    /// Latency of one N-sample prediction of a learned predictor.
+    Predict(BenchPredictArgs),
+    /// Training throughput (windows/s) of a learned predictor on random windows.
+    Train(BenchTrainArgs),
+    /// Reading + forward kinematics of every Human3.6M file.
+    Load(BenchLoadArgs),
+    /// Replanning latency (CHOMP + QP) of the bnn-oms condition with one walking human: median and p99.
+    Plan(BenchPlanArgs),
+    /// Physics plus monitor with one arm and one human: ticks per second and real-time factor.
+    World(BenchWorldArgs),
+}
+
+/// Runs a `safehri bench` command.
+pub fn bench(cmd: BenchCommand) -> Result<()> {
+    match cmd {
+        BenchCommand::Predict(args) => bench_predict(args),
+        BenchCommand::Train(args) => bench_train(args),
+        BenchCommand::Load(args) => bench_load(args),
+        BenchCommand::Plan(args) => bench_plan(args),
+        BenchCommand::World(args) => bench_world(args),
+    }
+}
+
+#[derive(Args)]
+pub struct BenchLoadArgs {
+    /// Human3.6M folder (default: $SAFEHRI_DATA, else ../shared/data/h36m).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Also time the same work on one thread, side by side.
+    #[arg(long)]
+    single_thread_peer: bool,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct BenchPlanArgs {
+    /// The arm's URDF.
+    #[arg(long, default_value = "robots/panda_like.urdf")]
+    robot: PathBuf,
+    /// Replans to measure.
+    #[arg(long, default_value_t = 200)]
+    replans: usize,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct BenchWorldArgs {
+    /// The arm's URDF.
+    #[arg(long, default_value = "robots/panda_like.urdf")]
+    robot: PathBuf,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 20.0)]
+    seconds: f64,
+    /// dynamic (joint motors) or kinematic.
+    #[arg(long, default_value = "dynamic")]
+    mode: String,
+    /// Rapier solver iterations per step (the episodes' default).
+    #[arg(long, default_value_t = WorldConfig::default().solver_iterations)]
+    solver_iterations: usize,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+/// `safehri bench predict`.
+#[derive(Args)]
+pub struct BenchPredictArgs {
+    /// Model folder (default: random weights of --hidden units).
+    #[arg(long)]
+    pub predictor: Option<PathBuf>,
+    /// Hidden units when no --predictor is given (the shipped size: 96).
+    #[arg(long, default_value_t = 96)]
+    pub hidden: usize,
+    /// Samples per prediction.
+    #[arg(long, default_value_t = 64)]
+    pub samples: usize,
+    /// Timed predictions.
+    #[arg(long, default_value_t = 50)]
+    pub iters: usize,
+    /// flex or ndarray.
+    #[arg(long)]
+    pub backend: Option<safehri::predict::fmp::training::Backend>,
+    /// native (hand-written CPU path, default) or burn.
+    #[arg(long, default_value = "native")]
+    pub engine: safehri::predict::fmp::Engine,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `safehri bench train`.
+#[derive(Args)]
+pub struct BenchTrainArgs {
+    /// fmp or seq2seq.
+    #[arg(long, default_value = "fmp")]
+    pub model: safehri::predict::fmp::config::ModelKind,
+    /// Hidden units (the shipped size: 96).
+    #[arg(long, default_value_t = 96)]
+    pub hidden: usize,
+    /// Batch size.
+    #[arg(long, default_value_t = 128)]
+    pub batch: usize,
+    /// Timed steps.
+    #[arg(long, default_value_t = 5)]
+    pub steps: usize,
+    /// flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    pub backend: safehri::predict::fmp::training::Backend,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `safehri bench predict`.
+fn bench_predict(args: BenchPredictArgs) -> Result<()> {
+    let BenchPredictArgs {
+        predictor,
+        hidden,
+        samples,
+        iters,
+        backend,
+        engine,
+        json,
+    } = args;
+
+    use safehri::predict::fmp::bench::{bench_predict, random_predictor};
+    let backend = backend.unwrap_or_else(safehri::predict::registry::default_backend);
+    let (p, model) = match &predictor {
+        Some(dir) => (
+            safehri::predict::fmp::LearnedPredictor::load(dir, backend)?,
+            dir.display().to_string(),
+        ),
+        None => (
+            random_predictor(
+                safehri::predict::fmp::config::ModelKind::Fmp,
+                hidden,
+                backend,
+            )
+            .map_err(anyhow::Error::msg)?,
+            "random weights".to_string(),
+        ),
+    };
+    let p = p.with_engine(engine);
+    let b = bench_predict(&p, samples, iters, model);
+    println!(
+        "{} samples, hidden {}, {} in / {} out, {} ({} engine): median {:.2} ms, p95 {:.2} ms (forward {:.2} ms) over {} runs, {} threads",
+        b.samples,
+        b.hidden,
+        b.observed,
+        b.predicted,
+        b.backend,
+        b.engine,
+        b.median_ms,
+        b.p95_ms,
+        b.forward_median_ms,
+        b.iters,
+        b.threads
+    );
+    save_json(json.as_deref(), &b)
+}
+
+/// `safehri bench train`.
+fn bench_train(args: BenchTrainArgs) -> Result<()> {
+    let BenchTrainArgs {
+        model,
+        hidden,
+        batch,
+        steps,
+        backend,
+        json,
+    } = args;
+
+    let b = safehri::predict::fmp::bench::bench_train(model, hidden, batch, steps, backend)
+        .map_err(anyhow::Error::msg)?;
+    println!(
+        "{} hidden {} batch {} on {}: {:.1} windows/s (median step {:.1} ms over {} steps, {} threads)",
+        b.model,
+        b.hidden,
+        b.batch,
+        b.backend,
+        b.windows_per_s,
+        b.step_median_ms,
+        b.steps,
+        b.threads
+    );
+    save_json(json.as_deref(), &b)
+}
+
+/// `safehri bench load`.
+fn bench_load(args: BenchLoadArgs) -> Result<()> {
+    let data = args.data.unwrap_or_else(H36mFolder::default_path);
+    let b = safehri::bench::bench_load(&data, args.single_thread_peer)?;
+    println!(
+        "loaded {} files, {} frames at 50 fps ({} at 25 fps, both conventions) in {:.3} s on {} threads",
+        b.files, b.frames, b.frames_25fps, b.seconds, b.threads
+    );
+    if let Some(single) = b.seconds_single_thread {
+        println!(
+            "same work on 1 thread: {single:.3} s (speed-up {:.2}x)",
+            single / b.seconds
+        );
+    }
+    save_json(args.json.as_deref(), &b)
+}
+
+/// `safehri bench plan`.
+fn bench_plan(args: BenchPlanArgs) -> Result<()> {
+    if args.replans == 0 {
+        bail!("--replans must be at least 1");
+    }
+    let b = safehri::plan::bench::bench_plan(&args.robot, args.replans)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    println!(
+        "{} ({} dof, {} waypoints, {} capsules per frame): {} replans, median {:.2} ms, p99 {:.2} ms (CHOMP {:.2} ms, QP {:.2} ms medians; {} fallbacks; min planned clearance {:.3} m)",
+        b.robot,
+        b.dof,
+        b.waypoints,
+        b.capsules,
+        b.replans,
+        b.median_ms,
+        b.p99_ms,
+        b.chomp_ms,
+        b.qp_ms,
+        b.fallbacks,
+        b.min_planned_clearance
+    );
+    save_json(args.json.as_deref(), &b)
+}
+
+/// `safehri bench world`.
+fn bench_world(args: BenchWorldArgs) -> Result<()> {
+    let mode = safehri::sim::replay::parse_mode(&args.mode).map_err(anyhow::Error::msg)?;
+    let report = safehri::sim::bench::bench_world_with_peer(
+        &args.robot,
+        args.seconds,
+        mode,
+        args.solver_iterations,
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    for b in [&report.run, &report.peer] {
+        println!(
+            "{} ({}, {} solver iterations): {} ticks at {:.0} Hz in {:.3} s: {:.0} ticks/s, real-time factor {:.1} (monitor {:.0}% of the time); tracking error RMS {:.2e} rad, max {:.2e} rad",
+            b.robot,
+            b.mode,
+            b.solver_iterations,
+            b.ticks,
+            1.0 / b.dt,
+            b.wall_seconds,
+            b.ticks_per_s,
+            b.real_time_factor,
+            100.0 * b.monitor_share,
+            b.tracking_rms_rad,
+            b.tracking_max_rad
+        );
+    }
+    println!(
+        "speed against the kinematic peer in this run: {:.2}",
+        report.speed_vs_peer
+    );
+    save_json(args.json.as_deref(), &report)
+}

@@ -1,0 +1,217 @@
+//! Training and calibrating the learned predictors: `train` and `calibrate`.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use safehri::motion::FrameConvention;
+
+use super::data::{DataArgs, open_source, select_some_actions};
+
+#[derive(Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// fmp or seq2seq.
+    #[arg(long, default_value = "fmp")]
+    pub model: safehri::predict::fmp::config::ModelKind,
+    /// GRU hidden units (the shipped models: 96; the paper: 1440).
+    #[arg(long, default_value_t = 96)]
+    pub hidden: usize,
+    /// Input (whole-joint) dropout probability (default 0.5 for fmp, 0 for seq2seq).
+    #[arg(long)]
+    pub p_input: Option<f64>,
+    /// Hidden-state dropout probability (default 0.5 for fmp, 0 for seq2seq).
+    #[arg(long)]
+    pub p_hidden: Option<f64>,
+    /// Root convention of the training data: global (default) or local.
+    #[arg(long, default_value = "global")]
+    pub frame: FrameConvention,
+    /// Do not rotate the working frame to the hips' heading.
+    #[arg(long)]
+    pub no_yaw_align: bool,
+    /// Training subjects.
+    #[arg(long, value_delimiter = ',', default_value = "S1,S6,S7,S8,S9")]
+    pub subjects: Vec<String>,
+    /// `all` or a comma-separated list of actions (e.g. walking).
+    #[arg(long, default_value = "all")]
+    pub actions: String,
+    /// Validation subject (model selection).
+    #[arg(long, default_value = "S11")]
+    pub val_subject: String,
+    /// Batch size.
+    #[arg(long, default_value_t = 128)]
+    pub batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 5e-4)]
+    pub lr: f64,
+    /// Weight decay.
+    #[arg(long, default_value_t = 1e-4)]
+    pub weight_decay: f64,
+    /// Gradient clipping: largest L2 norm per parameter (0 = off).
+    #[arg(long, default_value_t = 5.0)]
+    pub grad_clip: f64,
+    /// β-NLL weighting of the FMP's loss, in [0, 1] (0 = the paper's Eq. 3;
+    /// 0.5 keeps the long horizons' weight in the mean's gradient)
+    #[arg(long, default_value_t = 0.0)]
+    pub beta_nll: f64,
+    /// Stride between training windows, frames.
+    #[arg(long, default_value_t = 1)]
+    pub stride: usize,
+    /// Optimiser steps.
+    #[arg(long, default_value_t = 10000)]
+    pub steps: usize,
+    /// Stop after this many minutes (0 = no limit).
+    #[arg(long, default_value_t = 0.0)]
+    pub max_minutes: f64,
+    /// Seed (weights, batches, masks).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Validate (and keep the best weights) every this many steps.
+    #[arg(long, default_value_t = 200)]
+    pub val_every: usize,
+    /// Validation windows.
+    #[arg(long, default_value_t = 256)]
+    pub val_windows: usize,
+    /// Checkpoint every this many steps.
+    #[arg(long, default_value_t = 200)]
+    pub checkpoint_every: usize,
+    /// Output model folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue from <out>/checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// flex or ndarray (cuda, wgpu with the cargo features of the same names).
+    #[arg(long, default_value = "flex")]
+    pub backend: safehri::predict::fmp::training::Backend,
+}
+
+#[derive(Args)]
+pub struct CalibrateArgs {
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Model folder.
+    #[arg(long)]
+    pub predictor: PathBuf,
+    /// Stride between training windows, frames.
+    #[arg(long, default_value_t = 10)]
+    pub stride: usize,
+    /// At most this many windows (evenly spaced).
+    #[arg(long, default_value_t = 2000)]
+    pub max_windows: usize,
+    /// MC samples per window.
+    #[arg(long, default_value_t = 64)]
+    pub samples: usize,
+    /// Seed of the masks.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Quantile of D kept as the threshold.
+    #[arg(long, default_value_t = 0.95)]
+    pub quantile: f64,
+}
+
+/// `safehri train`.
+pub fn train(args: TrainArgs) -> Result<()> {
+    use safehri::predict::fmp::config::NetConfig;
+    use safehri::predict::fmp::training::{TrainConfig, train as run_train};
+    let source = open_source(&args.data)?;
+    let mut net = NetConfig::new(args.model, args.hidden);
+    if let Some(p) = args.p_input {
+        net.p_input = p;
+    }
+    if let Some(p) = args.p_hidden {
+        net.p_hidden = p;
+    }
+    net.frame = args.frame;
+    net.yaw_align = !args.no_yaw_align;
+    net.validate()
+        .map_err(|e| anyhow::anyhow!("model options: {e}"))?;
+    let mut cfg = TrainConfig::new(net, args.out.clone());
+    cfg.subjects = args.subjects;
+    cfg.actions = select_some_actions(&args.actions, source.actions())?;
+    cfg.val_subject = args.val_subject;
+    cfg.batch = args.batch;
+    cfg.lr = args.lr;
+    cfg.weight_decay = args.weight_decay;
+    cfg.grad_clip = args.grad_clip;
+    if !(0.0..=1.0).contains(&args.beta_nll) {
+        bail!("--beta-nll must be in [0, 1], got {}", args.beta_nll);
+    }
+    cfg.beta_nll = args.beta_nll;
+    cfg.stride = args.stride;
+    cfg.steps = args.steps;
+    cfg.max_minutes = args.max_minutes;
+    cfg.seed = args.seed;
+    cfg.val_every = args.val_every;
+    cfg.val_windows = args.val_windows;
+    cfg.checkpoint_every = args.checkpoint_every;
+    cfg.resume = args.resume;
+    cfg.backend = args.backend;
+    let r = run_train(source.as_ref(), &cfg)?;
+    println!(
+        "trained {} steps ({:.1} windows/s over {} windows); kept step {} in {}",
+        r.steps,
+        r.windows_per_s,
+        r.windows,
+        r.best_step,
+        args.out.display()
+    );
+    if let Some(v) = &r.validation {
+        println!(
+            "validation on {} ({} windows): loss {:.4}, MPJPE {:.4} m (400/1000/2000 ms: {:.4}/{:.4}/{:.4})",
+            v.subject,
+            v.windows,
+            v.loss,
+            v.mpjpe,
+            v.mpjpe_400_1000_2000[0],
+            v.mpjpe_400_1000_2000[1],
+            v.mpjpe_400_1000_2000[2]
+        );
+    }
+    if !r.missing.is_empty() {
+        println!("missing sequences (skipped): {}", r.missing.join(", "));
+    }
+    Ok(())
+}
+
+/// `safehri calibrate`.
+pub fn calibrate(args: CalibrateArgs) -> Result<()> {
+    use safehri::predict::model_file;
+    use safehri::predict::umd::{CalibrateConfig, calibrate as run_calibrate};
+    let source = open_source(&args.data)?;
+    let predictor = safehri::predict::registry::load_learned(&args.predictor)?;
+    let meta = predictor.meta().clone();
+    if !(args.quantile > 0.0 && args.quantile <= 1.0) {
+        bail!("--quantile {} is outside (0, 1]", args.quantile);
+    }
+    let cfg = CalibrateConfig {
+        subjects: meta.training.subjects.clone(),
+        actions: meta.training.actions.clone(),
+        frame: meta.net.frame,
+        observed: meta.net.observed,
+        predicted: meta.net.predicted,
+        stride: args.stride.max(1),
+        max_windows: args.max_windows,
+        samples: args.samples,
+        seed: args.seed,
+        quantile: args.quantile,
+    };
+    let (cal, _) = run_calibrate(source.as_ref(), &predictor, &cfg)?;
+    println!(
+        "D_thd = {:.6e} m^2 ({}th percentile of D over {} training windows; median {:.6e})",
+        cal.threshold,
+        (cal.quantile * 100.0).round(),
+        cal.windows,
+        cal.median
+    );
+    let mut meta = model_file::read_meta(&args.predictor)?;
+    meta.umd = Some(cal);
+    model_file::write_meta(&args.predictor, &meta)?;
+    println!(
+        "written to {}",
+        args.predictor.join(model_file::META_FILE).display()
+    );
+    Ok(())
+}

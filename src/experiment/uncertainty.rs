@@ -1,0 +1,182 @@
+//! The paper's uncertainty experiment: trustworthy length, calibration
+//! (coverage, NLL, AUSE) and UMD rejection on the actions a model was trained
+//! on, then the UMD's AUROC against held-out subjects and actions.
+
+use serde_json::{Value, json};
+
+use crate::motion::protocol::Protocol;
+use crate::motion::{ACTIONS, FrameConvention, JointSet, MotionSource};
+use crate::predict::eval::EvalError;
+use crate::predict::fmp::LearnedPredictor;
+use crate::predict::uq_eval::{
+    CollectConfig, Scored, UncertaintySummary, WindowRecord, auroc, collect, summarize, table,
+};
+
+/// The experiment's settings.
+#[derive(Clone, Debug)]
+pub struct UncertaintyOptions {
+    /// The test subject.
+    pub subject: String,
+    /// The test protocol.
+    pub protocol: Protocol,
+    /// Samples per prediction.
+    pub samples: usize,
+}
+
+/// The figures on the trained actions.
+#[derive(Clone, Debug)]
+pub struct TrainedActions {
+    /// How the records were collected (the held-out stage reuses it).
+    pub config: CollectConfig,
+    /// One record per window.
+    pub records: Vec<WindowRecord>,
+    /// `subject/action` sequences missing from the data.
+    pub skipped: Vec<String>,
+    /// Trustworthy length and calibration.
+    pub summary: UncertaintySummary,
+    /// The share of windows the UMD rejects (with a calibrated model).
+    pub rejection_rate: Option<f64>,
+}
+
+/// The UMD against held-out sequences.
+#[derive(Clone, Debug)]
+pub struct HeldOut {
+    /// Held-out windows with a D.
+    pub heldout_windows: usize,
+    /// Trained-action windows with a D.
+    pub trained_windows: usize,
+    /// AUROC of D separating held-out from trained windows.
+    pub auroc: Option<f64>,
+    /// Per held-out `subject/action` with windows: rejection rate and windows
+    /// (with a calibrated model).
+    pub rejection: Vec<(String, f64, usize)>,
+}
+
+/// The whole experiment's figures.
+#[derive(Clone, Debug)]
+pub struct Uncertainty {
+    /// On the trained actions.
+    pub trained: TrainedActions,
+    /// Against held-out sequences (none given or found: `None`).
+    pub heldout: Option<HeldOut>,
+}
+
+impl Uncertainty {
+    /// The figures as JSON: `summary`, `rejection_rate_trained` (calibrated
+    /// models), `auroc` and `heldout_rejection` (with held-out sequences).
+    pub fn json(&self) -> Value {
+        let mut v = json!({ "summary": self.trained.summary });
+        if let Some(r) = self.trained.rejection_rate {
+            v["rejection_rate_trained"] = json!(r);
+        }
+        if let Some(h) = &self.heldout {
+            v["auroc"] = json!(h.auroc);
+            v["heldout_rejection"] = json!(h.rejection);
+        }
+        v
+    }
+}
+
+/// The model's calibrated UMD threshold, if any.
+fn threshold(predictor: &LearnedPredictor) -> Option<f64> {
+    predictor.meta().umd.as_ref().map(|u| u.threshold)
+}
+
+/// The default held-out sequences: every action of `subject` the model was
+/// not trained on.
+pub fn default_heldout(predictor: &LearnedPredictor, subject: &str) -> Vec<(String, String)> {
+    let trained = &predictor.meta().training.actions;
+    ACTIONS
+        .iter()
+        .filter(|a| !trained.iter().any(|t| t == *a))
+        .map(|a| (subject.to_string(), a.to_string()))
+        .collect()
+}
+
+/// Stage 1: the trained actions of `subject`, with the model's own window
+/// lengths and OMS parameters, global frame, 17 joints, seed 0.
+pub fn trained_actions(
+    source: &dyn MotionSource,
+    predictor: &LearnedPredictor,
+    options: &UncertaintyOptions,
+) -> Result<TrainedActions, EvalError> {
+    let meta = predictor.meta();
+    let config = CollectConfig {
+        subjects: vec![options.subject.clone()],
+        actions: meta.training.actions.clone(),
+        protocol: options.protocol,
+        frame: FrameConvention::Global,
+        joints: JointSet::J17,
+        observed: meta.net.observed,
+        predicted: meta.net.predicted,
+        samples: options.samples,
+        seed: 0,
+        oms: meta.oms,
+    };
+    let (records, skipped) = collect(source, predictor, &config)?;
+    let summary = summarize(&records, 40.0)
+        .ok_or_else(|| EvalError::Config("the predictor gives no σ".into()))?;
+    let rejection_rate = threshold(predictor)
+        .map(|t| table(&records, &[400, 1000, 2000], Scored::Mean, Some(t)).rejection_rate);
+    Ok(TrainedActions {
+        config,
+        records,
+        skipped,
+        summary,
+        rejection_rate,
+    })
+}
+
+/// Stage 2: the UMD's D on the held-out `(subject, action)` sequences against
+/// the trained actions' windows.
+pub fn heldout(
+    source: &dyn MotionSource,
+    predictor: &LearnedPredictor,
+    trained: &TrainedActions,
+    held: &[(String, String)],
+) -> Result<HeldOut, EvalError> {
+    let threshold = threshold(predictor);
+    let mut d_out = Vec::new();
+    let mut rejection = Vec::new();
+    for (s, a) in held {
+        let c = CollectConfig {
+            subjects: vec![s.clone()],
+            actions: vec![a.clone()],
+            ..trained.config.clone()
+        };
+        let (r, _) = collect(source, predictor, &c)?;
+        if let Some(t) = threshold {
+            let rt = table(&r, &[400], Scored::Mean, Some(t));
+            if !r.is_empty() {
+                rejection.push((format!("{s}/{a}"), rt.rejection_rate, r.len()));
+            }
+        }
+        d_out.extend(r.iter().filter_map(|x| x.d));
+    }
+    let d_in: Vec<f64> = trained.records.iter().filter_map(|x| x.d).collect();
+    Ok(HeldOut {
+        heldout_windows: d_out.len(),
+        trained_windows: d_in.len(),
+        auroc: auroc(&d_out, &d_in),
+        rejection,
+    })
+}
+
+/// The whole experiment: [`trained_actions`] (which `on_trained` sees as
+/// soon as it is done), then [`heldout`] when `held` is not empty.
+pub fn uncertainty(
+    source: &dyn MotionSource,
+    predictor: &LearnedPredictor,
+    options: &UncertaintyOptions,
+    held: &[(String, String)],
+    on_trained: impl FnOnce(&TrainedActions),
+) -> Result<Uncertainty, EvalError> {
+    let trained = trained_actions(source, predictor, options)?;
+    on_trained(&trained);
+    let heldout = if held.is_empty() {
+        None
+    } else {
+        Some(heldout(source, predictor, &trained, held)?)
+    };
+    Ok(Uncertainty { trained, heldout })
+}
