@@ -11,6 +11,7 @@ use safehri::sim::WorldConfig;
 
 use super::save_json;
 
+/// The `safehri bench` commands.
 #[derive(Subcommand)]
 pub enum BenchCommand {
     /// Latency of one N-sample prediction of a learned predictor.
@@ -36,6 +37,7 @@ pub fn bench(cmd: BenchCommand) -> Result<()> {
     }
 }
 
+/// `safehri bench load`.
 #[derive(Args)]
 pub struct BenchLoadArgs {
     /// Human3.6M folder (default: $SAFEHRI_DATA, else ../shared/data/h36m).
@@ -49,6 +51,7 @@ pub struct BenchLoadArgs {
     json: Option<PathBuf>,
 }
 
+/// `safehri bench plan`.
 #[derive(Args)]
 pub struct BenchPlanArgs {
     /// The arm's URDF.
@@ -62,6 +65,7 @@ pub struct BenchPlanArgs {
     json: Option<PathBuf>,
 }
 
+/// `safehri bench world`.
 #[derive(Args)]
 pub struct BenchWorldArgs {
     /// The arm's URDF.

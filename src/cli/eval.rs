@@ -20,6 +20,7 @@ use safehri::predict::uq_eval::{CollectConfig, Scored, ScoredTable, collect, tab
 use super::data::select_actions;
 use super::save_json;
 
+/// `safehri eval`.
 #[derive(Args)]
 pub struct EvalArgs {
     /// Human3.6M folder (default: $SAFEHRI_DATA, else ../shared/data/h36m; the synthetic set if that is absent).

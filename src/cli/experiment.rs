@@ -17,6 +17,7 @@ use safehri::predict::registry::load_learned;
 use super::data::{DataArgs, open_source};
 use super::save_json;
 
+/// The `safehri experiment` commands.
 #[derive(Subcommand)]
 pub enum ExperimentCommand {
     /// The paper's Table 1: walking-only models on walking, eating (S11) and sittingdown (training subjects).

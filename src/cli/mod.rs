@@ -24,10 +24,12 @@ mod train;
     about = "A workbench for safe robot trajectories around people"
 )]
 pub struct Cli {
+    /// The command to run.
     #[command(subcommand)]
     command: Command,
 }
 
+/// The commands, in the order `--help` lists them.
 #[derive(Subcommand)]
 enum Command {
     /// Scores a predictor's MPJPE on Human3.6M (or the synthetic set) under a test protocol.

@@ -15,6 +15,7 @@ use safehri::sim::{JointPath, Placement, SsmParams, WorldConfig};
 use super::robot::load_robot;
 use super::save_json;
 
+/// `safehri replay`.
 #[derive(Args)]
 pub struct ReplayArgs {
     /// The arm's URDF.

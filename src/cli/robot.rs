@@ -8,6 +8,7 @@ use clap::Subcommand;
 
 use safehri::robot::{LoadOptions, RobotInfo, RobotModel, UrdfError, compute_proxies, load_urdf};
 
+/// The `safehri robot` commands.
 #[derive(Subcommand)]
 pub enum RobotCommand {
     /// Prints a URDF's joints, links, colliders, main chain and collision proxies.

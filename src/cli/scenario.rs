@@ -17,6 +17,7 @@ use super::save_json;
 /// The scenario `demo` runs.
 const DEMO_SCENARIO: &str = "scenarios/demo.toml";
 
+/// `safehri run`.
 #[derive(Args)]
 pub struct RunArgs {
     /// Scenario file.
@@ -35,6 +36,7 @@ pub struct RunArgs {
     data: Option<PathBuf>,
 }
 
+/// `safehri demo`.
 #[derive(Args)]
 pub struct DemoArgs {
     /// Write the report as JSON here.
@@ -45,6 +47,7 @@ pub struct DemoArgs {
     record: PathBuf,
 }
 
+/// `safehri suite`.
 #[derive(Args)]
 pub struct SuiteArgs {
     /// Suite file.
@@ -63,6 +66,7 @@ pub struct SuiteArgs {
     data: Option<PathBuf>,
 }
 
+/// `safehri merge`.
 #[derive(Args)]
 pub struct MergeArgs {
     /// Output folder.
@@ -73,6 +77,7 @@ pub struct MergeArgs {
     inputs: Vec<PathBuf>,
 }
 
+/// `safehri report`.
 #[derive(Args)]
 pub struct ReportArgs {
     /// Suite output folder.
@@ -82,6 +87,7 @@ pub struct ReportArgs {
     out: Option<PathBuf>,
 }
 
+/// `safehri check`.
 #[derive(Args)]
 pub struct CheckArgs {
     /// Suite output folder, or a report JSON (from run, demo or report).

@@ -9,6 +9,7 @@ use safehri::motion::FrameConvention;
 
 use super::data::{DataArgs, open_source, select_some_actions};
 
+/// `safehri train`.
 #[derive(Args)]
 pub struct TrainArgs {
     #[command(flatten)]
@@ -88,6 +89,7 @@ pub struct TrainArgs {
     pub backend: safehri::predict::fmp::training::Backend,
 }
 
+/// `safehri calibrate`.
 #[derive(Args)]
 pub struct CalibrateArgs {
     #[command(flatten)]

@@ -1,4 +1,5 @@
-//! The `safehri eval` command end to end: table, JSON, and clear errors.
+//! The `safehri eval` and `safehri experiment` commands end to end: table,
+//! JSON, and clear errors.
 
 use std::process::Command;
 
@@ -124,4 +125,54 @@ fn bad_flags_fail_with_a_clear_message() {
         );
         assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
     }
+}
+
+#[test]
+fn experiment_table2_on_the_synthetic_set_scores_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("table2.json");
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/fmp-default");
+    let out = safehri()
+        .args([
+            "experiment",
+            "table2",
+            "--synthetic",
+            "--subject",
+            "synthetic",
+        ])
+        .args(["--samples", "3", "--horizons-ms", "80,400", "--fmp"])
+        .arg(&model)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("FMP+UMD") && stdout.contains("rejected"),
+        "{stdout}"
+    );
+    let v = super::common::read_json(&json);
+    // No Seq2Seq model given: its row is left out.
+    assert!(v.get("Seq2Seq").is_none(), "{v}");
+    for row in [
+        "Zero-velocity",
+        "Constant-velocity",
+        "FMP",
+        "FMP+UMD",
+        "FMP+UMD+OMS",
+        "FMP+OMS",
+        "FMP+UMD+any sample",
+    ] {
+        assert_eq!(v[row]["mean"].as_array().unwrap().len(), 2, "{row}: {v}");
+    }
+    let rejected = v["FMP+UMD"]["rejection_rate"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&rejected), "{rejected}");
+    assert_eq!(v["FMP"]["rejection_rate"].as_f64(), Some(0.0));
+    assert!(v["umd_threshold"].as_f64().unwrap() > 0.0);
+    assert!(v["skipped"].as_array().unwrap().is_empty());
 }
