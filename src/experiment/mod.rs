@@ -1,5 +1,5 @@
 //! Experiments across episodes: statistics, suites, reports and regression
-//! checks.
+//! checks; the paper's prediction tables and uncertainty experiment.
 
 pub mod batch;
 pub mod check;
@@ -7,3 +7,5 @@ pub mod plots;
 pub mod report;
 pub mod stats;
 pub mod suite;
+pub mod tables;
+pub mod uncertainty;
