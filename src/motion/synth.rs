@@ -14,6 +14,9 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub mod bounds;
+
+use self::bounds::{ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, MAX_SECONDS};
 use super::dataset::MotionSource;
 use super::skeleton::{JOINT_COUNT, PARENTS, bone_length_m};
 use super::{FPS, FrameConvention, Motion, MotionError};
@@ -30,7 +33,7 @@ pub enum Arm {
 
 /// One step of a synthetic script.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum SynthAction {
     /// Walk through `waypoints` (x, y on the floor, metres) at `speed` m/s,
     /// accelerating from and stopping at rest, turning at the corners.
@@ -67,6 +70,7 @@ pub enum SynthAction {
 
 /// A synthetic human: a start position and heading and a list of actions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SynthScript {
     /// Start position on the floor (x, y), metres.
     pub start: [f64; 2],
@@ -74,6 +78,42 @@ pub struct SynthScript {
     pub heading_deg: f64,
     /// The actions, played in order.
     pub actions: Vec<SynthAction>,
+}
+
+impl SynthAction {
+    /// The first parameter out of its range, as `key = value: expected …`.
+    fn check(&self) -> Result<(), String> {
+        let key = |k: &'static str| move |e: String| format!("{k} = {e}");
+        match self {
+            SynthAction::Walk { waypoints, speed } => {
+                if waypoints.is_empty() {
+                    return Err("waypoints: a walk needs at least one waypoint".into());
+                }
+                for (i, w) in waypoints.iter().enumerate() {
+                    COORDINATE_M
+                        .check_all(w)
+                        .map_err(|(j, e)| format!("waypoints[{i}][{j}] = {e}"))?;
+                }
+                WALK_SPEED.check(*speed).map_err(key("speed"))
+            }
+            SynthAction::Turn { degrees, seconds } => {
+                ANGLE_DEG.check(*degrees).map_err(key("degrees"))?;
+                DURATION_S.check(*seconds).map_err(key("seconds"))
+            }
+            SynthAction::Reach {
+                target, seconds, ..
+            } => {
+                COORDINATE_M
+                    .check_all(target)
+                    .map_err(|(i, e)| format!("target[{i}] = {e}"))?;
+                DURATION_S.check(*seconds).map_err(key("seconds"))
+            }
+            SynthAction::Stand { seconds, sway } => {
+                DURATION_S.check(*seconds).map_err(key("seconds"))?;
+                SWAY_M.check(*sway).map_err(key("sway"))
+            }
+        }
+    }
 }
 
 /// The state a script's generator carries from frame to frame.
@@ -96,48 +136,68 @@ const CYCLE_LENGTH: f64 = 1.3;
 /// Largest turning rate while walking, rad/s.
 const TURN_RATE: f64 = 2.0;
 
+/// Cruise speed of a walk, m/s.
+pub const WALK_SPEED: Bounds = Bounds::closed(0.1, 3.0, "m/s");
+
+/// Sway amplitude of a stand, metres.
+pub const SWAY_M: Bounds = Bounds::open(-0.2, 0.2, "metres");
+
 impl SynthScript {
-    /// Validates parameters (finite numbers, positive speeds and durations,
-    /// at least one action).
+    /// Validates parameters: every number in its range (places within
+    /// [`bounds::COORDINATE_M`], angles within [`bounds::ANGLE_DEG`],
+    /// durations within [`bounds::DURATION_S`], speeds within
+    /// [`WALK_SPEED`]), at least one action, and the whole script at most
+    /// [`bounds::MAX_SECONDS`] long, so that generating it allocates a
+    /// bounded number of frames.
     pub fn validate(&self) -> Result<(), MotionError> {
-        let bad = |what: String| Err(MotionError::Request(format!("synthetic script: {what}")));
+        self.check()
+            .map_err(|what| MotionError::Request(format!("synthetic script: {what}")))
+    }
+
+    /// What [`SynthScript::validate`] checks, as `key = value: expected …`
+    /// with the keys of a scenario file (`start[1]`, `actions[2].seconds`).
+    pub fn check(&self) -> Result<(), String> {
         if self.actions.is_empty() {
-            return bad("no actions".into());
+            return Err("actions: no actions".into());
         }
-        if !self
-            .start
-            .iter()
-            .chain([&self.heading_deg])
-            .all(|v| v.is_finite())
-        {
-            return bad("start and heading must be finite".into());
-        }
+        COORDINATE_M
+            .check_all(&self.start)
+            .map_err(|(i, e)| format!("start[{i}] = {e}"))?;
+        ANGLE_DEG
+            .check(self.heading_deg)
+            .map_err(|e| format!("heading_deg = {e}"))?;
         for (k, a) in self.actions.iter().enumerate() {
-            let ok = match a {
-                SynthAction::Walk { waypoints, speed } => {
-                    !waypoints.is_empty()
-                        && *speed > 0.0
-                        && *speed <= 3.0
-                        && waypoints.iter().flatten().all(|v| v.is_finite())
-                }
-                SynthAction::Turn { degrees, seconds } => {
-                    degrees.is_finite() && *seconds > 0.0 && seconds.is_finite()
-                }
-                SynthAction::Reach {
-                    target, seconds, ..
-                } => target.iter().all(|v| v.is_finite()) && *seconds > 0.0 && seconds.is_finite(),
-                SynthAction::Stand { seconds, sway } => {
-                    *seconds > 0.0 && seconds.is_finite() && sway.is_finite() && sway.abs() < 0.2
-                }
-            };
-            if !ok {
-                return bad(format!(
-                    "action {} ({a:?}) has an out-of-range parameter",
-                    k + 1
-                ));
-            }
+            a.check().map_err(|e| format!("actions[{k}].{e}"))?;
+        }
+        let seconds = self.nominal_seconds();
+        if seconds > MAX_SECONDS {
+            return Err(format!(
+                "actions: the script lasts about {} s; expected at most {MAX_SECONDS} s",
+                bounds::short(seconds)
+            ));
         }
         Ok(())
+    }
+
+    /// The script's length at the nominal speeds (walks along straight
+    /// lines at their cruise speed), seconds.
+    fn nominal_seconds(&self) -> f64 {
+        let mut at = self.start;
+        let mut total = 0.0;
+        for action in &self.actions {
+            match action {
+                SynthAction::Walk { waypoints, speed } => {
+                    for w in waypoints {
+                        total += (w[0] - at[0]).hypot(w[1] - at[1]) / speed;
+                        at = *w;
+                    }
+                }
+                SynthAction::Turn { seconds, .. }
+                | SynthAction::Reach { seconds, .. }
+                | SynthAction::Stand { seconds, .. } => total += seconds,
+            }
+        }
+        total
     }
 
     /// Generates the motion at 25 fps in the world frame.

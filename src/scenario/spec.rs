@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 use crate::motion::synth::SynthScript;
 use crate::plan::policy::Condition;
 
+mod toml_error;
+mod validate;
+
 /// The condition names a scenario may list, in report order (the names of
 /// [`Condition::ALL`]).
 pub fn condition_names() -> impl Iterator<Item = &'static str> {
@@ -300,12 +303,11 @@ impl Default for PredictorSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerSpec {
-    /// Waypoints over the horizon.
+    /// Waypoints over the horizon, one per planner step of
+    /// [`crate::plan::DT`] (0.04 s): the planning horizon is
+    /// `waypoints × 0.04 s` (2 s at the default 50).
     #[serde(default = "default_waypoints")]
     pub waypoints: usize,
-    /// Planning horizon, seconds.
-    #[serde(default = "default_horizon")]
-    pub horizon_s: f64,
     /// Required clearance from the (inflated) human, metres.
     #[serde(default = "default_margin")]
     pub margin_m: f64,
@@ -326,7 +328,6 @@ impl Default for PlannerSpec {
     fn default() -> Self {
         PlannerSpec {
             waypoints: default_waypoints(),
-            horizon_s: default_horizon(),
             margin_m: default_margin(),
             iterations: default_iterations(),
             budget_ms: default_budget_ms(),
@@ -390,9 +391,6 @@ fn default_e_max() -> f64 {
 fn default_waypoints() -> usize {
     50
 }
-fn default_horizon() -> f64 {
-    2.0
-}
 fn default_margin() -> f64 {
     0.05
 }
@@ -439,14 +437,6 @@ pub enum ScenarioError {
     },
 }
 
-/// Line and column (1-based) of a byte offset.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
-}
-
 impl ScenarioSpec {
     /// Reads and validates a scenario file; relative paths are made relative
     /// to the file's folder.
@@ -474,278 +464,9 @@ impl ScenarioSpec {
 
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn parse(file: &Path, text: &str) -> Result<Self, ScenarioError> {
-        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map_or((1, 1), |s| line_column(text, s.start));
-            ScenarioError::Parse {
-                file: file.into(),
-                line,
-                column,
-                message: e.message().trim().to_string(),
-            }
-        })?;
+        let spec: ScenarioSpec =
+            toml::from_str(text).map_err(|e| toml_error::parse_error(file, text, &e))?;
         spec.validate(file)?;
         Ok(spec)
-    }
-
-    /// Checks values that parse but are out of range or inconsistent.
-    pub fn validate(&self, file: &Path) -> Result<(), ScenarioError> {
-        let bad = |place: String, problem: String| {
-            Err(ScenarioError::Invalid {
-                file: file.into(),
-                place,
-                problem,
-            })
-        };
-        if self.name.is_empty()
-            || !self
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return bad(
-                "name".into(),
-                format!(
-                    "'{}' must be non-empty letters, digits, '-' or '_'",
-                    self.name
-                ),
-            );
-        }
-        if self.seeds.is_empty() {
-            return bad("seeds".into(), "at least one seed is needed".into());
-        }
-        if self.conditions.is_empty() {
-            return bad(
-                "conditions".into(),
-                "at least one condition is needed".into(),
-            );
-        }
-        for (i, c) in self.conditions.iter().enumerate() {
-            if let Err(problem) = c.parse::<Condition>() {
-                return bad(format!("conditions[{i}]"), problem);
-            }
-            if self.conditions[..i].contains(c) {
-                return bad(format!("conditions[{i}]"), format!("'{c}' is listed twice"));
-            }
-        }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !finite(&self.robot.base) || !self.robot.base_yaw_deg.is_finite() {
-            return bad("robot.base".into(), "must be finite numbers".into());
-        }
-        if self.task.goals.len() < 2 {
-            return bad(
-                "task.goals".into(),
-                "a pick-and-place task needs at least two goals".into(),
-            );
-        }
-        for (i, g) in self.task.goals.iter().enumerate() {
-            match (&g.joints, &g.position) {
-                (Some(q), None) if finite(q) && !q.is_empty() => {}
-                (None, Some(p)) if finite(p) => {}
-                _ => {
-                    return bad(
-                        format!("task.goals[{i}]"),
-                        "give exactly one of `joints = [...]` or `position = [x, y, z]`, with finite numbers".into(),
-                    );
-                }
-            }
-        }
-        if !(self.task.dwell_s >= 0.0 && self.task.dwell_s.is_finite()) {
-            return bad(
-                "task.dwell_s".into(),
-                "must be a non-negative number of seconds".into(),
-            );
-        }
-        if self.task.tolerance_rad.is_nan() || self.task.tolerance_rad <= 0.0 {
-            return bad("task.tolerance_rad".into(), "must be positive".into());
-        }
-        for (i, h) in self.humans.iter().enumerate() {
-            let place = |k: &str| format!("humans[{i}].{k}");
-            match h.source {
-                HumanSource::H36m => {
-                    if h.subject.is_none() || h.action.is_none() {
-                        return bad(
-                            place("source"),
-                            "an h36m person needs `subject` and `action`".into(),
-                        );
-                    }
-                    if h.script.is_some() {
-                        return bad(
-                            place("script"),
-                            "only synthetic people have a script".into(),
-                        );
-                    }
-                }
-                HumanSource::Synthetic => match (&h.script, &h.action) {
-                    (Some(script), None) => {
-                        if let Err(e) = script.validate() {
-                            return bad(place("script"), e.to_string());
-                        }
-                    }
-                    (None, Some(action)) => {
-                        if crate::motion::synth::SyntheticSet::script(
-                            action,
-                            h.subaction.unwrap_or(1),
-                        )
-                        .is_none()
-                        {
-                            return bad(
-                                place("action"),
-                                format!(
-                                    "'{action}' is not a built-in synthetic sequence; expected one of {}",
-                                    crate::motion::synth::SYNTHETIC_ACTIONS.join(", ")
-                                ),
-                            );
-                        }
-                    }
-                    _ => {
-                        return bad(
-                            place("source"),
-                            "a synthetic person needs exactly one of `script` or `action`".into(),
-                        );
-                    }
-                },
-            }
-            if let Some(s) = h.subaction
-                && !(s == 1 || s == 2)
-            {
-                return bad(place("subaction"), format!("{s}: expected 1 or 2"));
-            }
-            if !(h.start_s >= 0.0 && h.start_s.is_finite()) {
-                return bad(
-                    place("start_s"),
-                    "must be a non-negative number of seconds".into(),
-                );
-            }
-            if let Some(d) = h.duration_s
-                && !(d > 0.0 && d.is_finite())
-            {
-                return bad(
-                    place("duration_s"),
-                    "must be a positive number of seconds".into(),
-                );
-            }
-            let p = &h.placement;
-            if !(finite(&p.position) && p.yaw_deg.is_finite() && p.time_offset_s.is_finite()) {
-                return bad(place("placement"), "must be finite numbers".into());
-            }
-            if !(p.time_jitter_s.is_finite() && p.time_jitter_s >= 0.0) {
-                return bad(
-                    place("placement.time_jitter_s"),
-                    format!(
-                        "{}: expected a non-negative number of seconds",
-                        p.time_jitter_s
-                    ),
-                );
-            }
-            if !(p.rate > 0.0 && p.rate <= 4.0) {
-                return bad(
-                    place("placement.rate"),
-                    format!("{}: expected a playback rate in (0, 4]", p.rate),
-                );
-            }
-        }
-        let t = &self.timing;
-        if t.physics_hz == 0 || t.control_hz == 0 || t.replan_hz == 0 {
-            return bad("timing".into(), "rates must be positive".into());
-        }
-        if !t.physics_hz.is_multiple_of(t.control_hz) {
-            return bad(
-                "timing.control_hz".into(),
-                format!(
-                    "{} Hz must divide physics_hz = {}",
-                    t.control_hz, t.physics_hz
-                ),
-            );
-        }
-        if !t.control_hz.is_multiple_of(t.replan_hz) {
-            return bad(
-                "timing.replan_hz".into(),
-                format!(
-                    "{} Hz must divide control_hz = {}",
-                    t.replan_hz, t.control_hz
-                ),
-            );
-        }
-        if !(t.duration_s > 0.0 && t.duration_s <= 3600.0) {
-            return bad(
-                "timing.duration_s".into(),
-                "expected a duration in (0, 3600] seconds".into(),
-            );
-        }
-        let s = &self.sensing;
-        if !(s.position_noise_m >= 0.0 && s.position_noise_m < 1.0) {
-            return bad(
-                "sensing.position_noise_m".into(),
-                "expected metres in [0, 1)".into(),
-            );
-        }
-        if !(0.0..1.0).contains(&s.joint_dropout) {
-            return bad(
-                "sensing.joint_dropout".into(),
-                "expected a probability in [0, 1)".into(),
-            );
-        }
-        if !(s.latency_s >= 0.0 && s.latency_s < 2.0) {
-            return bad(
-                "sensing.latency_s".into(),
-                "expected seconds in [0, 2)".into(),
-            );
-        }
-        let p = &self.predictor;
-        if p.samples == 0 || p.samples > 1024 {
-            return bad(
-                "predictor.samples".into(),
-                format!("{}: expected 1 to 1024", p.samples),
-            );
-        }
-        if !(p.lambda >= 0.0 && p.lambda.is_finite()) {
-            return bad(
-                "predictor.lambda".into(),
-                "must be a non-negative number".into(),
-            );
-        }
-        if !(p.e_max_m > 0.0 && p.e_max_m.is_finite()) {
-            return bad(
-                "predictor.e_max_m".into(),
-                "must be a positive number of metres".into(),
-            );
-        }
-        let pl = &self.planner;
-        if pl.waypoints < 3 || pl.waypoints > 500 {
-            return bad(
-                "planner.waypoints".into(),
-                format!("{}: expected 3 to 500", pl.waypoints),
-            );
-        }
-        if !(pl.horizon_s > 0.0 && pl.horizon_s <= 10.0) {
-            return bad(
-                "planner.horizon_s".into(),
-                "expected seconds in (0, 10]".into(),
-            );
-        }
-        if !(pl.margin_m >= 0.0 && pl.margin_m < 1.0) {
-            return bad(
-                "planner.margin_m".into(),
-                "expected metres in [0, 1)".into(),
-            );
-        }
-        if pl.iterations == 0 || pl.budget_ms.is_nan() || pl.budget_ms <= 0.0 {
-            return bad(
-                "planner".into(),
-                "iterations and budget_ms must be positive".into(),
-            );
-        }
-        Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn line_and_column_of_an_offset() {
-        assert_eq!(line_column("ab\ncd", 4), (2, 2));
-        assert_eq!(line_column("ab", 0), (1, 1));
     }
 }

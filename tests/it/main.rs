@@ -8,6 +8,7 @@ mod eval_reference;
 mod experiment;
 mod h36m_data;
 mod h36m_malformed;
+mod number_sweep;
 mod plan;
 mod predict_fmp;
 mod predict_model_file;

@@ -143,6 +143,178 @@ fn bad_values_name_their_place() {
     }
 }
 
+/// A synthetic person with a one-action script, `extra` added to its table.
+fn person(action: &str, extra: &str) -> String {
+    format!(
+        "{MINIMAL}[[humans]]\nsource = \"synthetic\"\n{extra}\nscript = {{ start = [0.0, 0.0], heading_deg = 0.0, actions = [{action}] }}\n"
+    )
+}
+
+const STAND: &str = r#"{ kind = "stand", seconds = 1.0, sway = 0.0 }"#;
+
+/// Asserts `text` is refused at `place` with `problem` in the message.
+fn refused_at(text: &str, place: &str, problem: &str) {
+    let err = parse(text).unwrap_err();
+    let ScenarioError::Invalid {
+        place: ref got_place,
+        problem: ref got_problem,
+        ..
+    } = err
+    else {
+        panic!("{place}: expected an Invalid error, got {err}")
+    };
+    assert_eq!(got_place, place, "{err}");
+    assert!(got_problem.contains(problem), "{err}");
+}
+
+#[test]
+fn an_infinite_planner_budget_is_refused() {
+    // It used to panic in `Duration::from_secs_f64`.
+    for v in ["inf", "nan", "1e308", "0.0"] {
+        refused_at(
+            &format!("{MINIMAL}[planner]\nbudget_ms = {v}\n"),
+            "planner.budget_ms",
+            "expected milliseconds in (0, 60000]",
+        );
+    }
+}
+
+#[test]
+fn huge_script_durations_and_distances_are_refused() {
+    // These were killed for memory (or hung) while generating the motion.
+    for seconds in ["1e20", "1e308"] {
+        refused_at(
+            &person(&format!(r#"{{ kind = "stand", seconds = {seconds}, sway = 0.0 }}"#), ""),
+            "humans[0].script",
+            &format!("actions[0].seconds = {seconds}: expected seconds in (0, 3600]"),
+        );
+    }
+    refused_at(
+        &person(
+            r#"{ kind = "walk", waypoints = [[4294967297.0, 0.0]], speed = 1.0 }"#,
+            "",
+        ),
+        "humans[0].script",
+        "actions[0].waypoints[0][0] = 4294967297: expected metres in [-100, 100]",
+    );
+}
+
+#[test]
+fn huge_start_and_duration_of_a_person_are_refused() {
+    // These overflowed a frame index in the runner.
+    refused_at(
+        &person(STAND, "start_s = 1e20"),
+        "humans[0].start_s",
+        "1e20: expected seconds in [0, 3600]",
+    );
+    refused_at(
+        &person(STAND, "duration_s = 1e308"),
+        "humans[0].duration_s",
+        "1e308: expected seconds in (0, 3600]",
+    );
+    refused_at(
+        &person(STAND, "start_s = -1.0"),
+        "humans[0].start_s",
+        "-1: expected seconds in [0, 3600]",
+    );
+}
+
+#[test]
+fn every_number_has_a_range() {
+    let cases = [
+        ("[robot]\nbase = [0.0, 0.0, 1e20]", "robot.base[2]", "metres in [-100, 100]"),
+        ("[robot]\nbase_yaw_deg = inf", "robot.base_yaw_deg", "degrees in [-360, 360]"),
+        ("[task]\ndwell_s = 1e20", "task.dwell_s", "seconds in [0, 3600]"),
+        ("[task]\ncycles = 4294967297", "task.cycles", "4294967297: expected 1 to 1000"),
+        ("[task]\ntolerance_rad = 1e308", "task.tolerance_rad", "radians in (0, 3.14"),
+        ("[timing]\nphysics_hz = 0", "timing.physics_hz", "0: expected 100 to 10000"),
+        ("[timing]\nreplan_hz = 0", "timing.replan_hz", "0: expected 1 to 50"),
+        ("[timing]\nduration_s = 1e-300", "", ""),
+        ("[timing]\nduration_s = 4294967297", "timing.duration_s", "seconds in (0, 3600]"),
+        ("[sensing]\nlatency_s = nan", "sensing.latency_s", "NaN: expected seconds in [0, 2)"),
+        ("[predictor]\nlambda = 1e308", "predictor.lambda", "a factor in [0, 10]"),
+        ("[predictor]\ne_max_m = -1", "predictor.e_max_m", "metres in (0, 10]"),
+        ("[planner]\niterations = 4294967297", "planner.iterations", "expected 1 to 1000"),
+        ("[planner]\nmargin_m = -1", "planner.margin_m", "metres in [0, 1)"),
+        ("[planner]\nwaypoints = 0", "planner.waypoints", "expected 3 to 500"),
+    ];
+    for (section, place, problem) in cases {
+        // Sections of MINIMAL are extended in place, new ones appended.
+        let (header, body) = section.split_once('\n').unwrap();
+        let text = if MINIMAL.contains(header) {
+            MINIMAL.replace(header, section)
+        } else {
+            format!("{MINIMAL}{section}\n")
+        };
+        if place.is_empty() {
+            parse(&text).unwrap_or_else(|e| panic!("{body}: {e}"));
+        } else {
+            refused_at(&text, place, problem);
+        }
+    }
+    let placement = |p: &str| person(STAND, &format!("placement = {{ {p} }}"));
+    refused_at(
+        &placement("position = [nan, 0.0]"),
+        "humans[0].placement.position[0]",
+        "NaN: expected metres",
+    );
+    refused_at(
+        &placement("time_offset_s = -1e20"),
+        "humans[0].placement.time_offset_s",
+        "seconds in [-3600, 3600]",
+    );
+    refused_at(
+        &placement("time_jitter_s = 1e308"),
+        "humans[0].placement.time_jitter_s",
+        "seconds in [0, 3600]",
+    );
+    refused_at(
+        &placement("rate = 1e-300"),
+        "humans[0].placement.rate",
+        "a playback rate in [0.1, 4]",
+    );
+}
+
+#[test]
+fn a_wrong_type_names_its_key() {
+    let err = parse(&format!("{MINIMAL}[timing]\nphysics_hz = -1\n")).unwrap_err();
+    let ScenarioError::Parse {
+        line, ref message, ..
+    } = err
+    else {
+        panic!("{err:?}")
+    };
+    assert_eq!(line, 10, "{err}");
+    assert!(message.starts_with("`physics_hz`: "), "{message}");
+    let err = parse(&MINIMAL.replace("seeds = [1]", "seeds = [1, nan]")).unwrap_err();
+    assert!(err.to_string().contains("`seeds`"), "{err}");
+}
+
+#[test]
+fn the_removed_horizon_key_says_what_to_use_instead() {
+    let text = format!("{MINIMAL}[planner]\nwaypoints = 50\nhorizon_s = 2.0\n");
+    let err = parse(&text).unwrap_err();
+    let ScenarioError::Parse {
+        line, ref message, ..
+    } = err
+    else {
+        panic!("{err:?}")
+    };
+    assert_eq!(line, 11, "{err}");
+    assert!(
+        message.contains("planner.horizon_s") && message.contains("`planner.waypoints` × "),
+        "{message}"
+    );
+    assert!(err.to_string().starts_with("bad.toml:11:"), "{err}");
+}
+
+#[test]
+fn qp_is_still_a_planner_key() {
+    let spec = parse(&format!("{MINIMAL}[planner]\nqp = false\n")).unwrap();
+    assert!(!spec.planner.qp);
+    assert!(parse(MINIMAL).unwrap().planner.qp);
+}
+
 #[test]
 fn a_missing_file_names_itself() {
     let err = ScenarioSpec::load(Path::new("/no/such/scenario.toml")).unwrap_err();

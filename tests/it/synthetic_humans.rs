@@ -112,7 +112,146 @@ fn bad_scripts_are_rejected() {
         }],
     };
     let err = script.generate().unwrap_err().to_string();
-    assert!(err.contains("action 1"), "{err}");
+    assert!(err.contains("actions[0].speed = -1"), "{err}");
+}
+
+/// A script of one action, refused with `expected` in its message.
+fn refused(action: SynthAction, expected: &str) {
+    let script = SynthScript {
+        start: [0.0, 0.0],
+        heading_deg: 0.0,
+        actions: vec![action],
+    };
+    let err = script.validate().unwrap_err().to_string();
+    assert!(err.contains(expected), "{err}");
+    // Generating validates first: nothing is allocated for a bad script.
+    assert!(script.generate().is_err());
+}
+
+#[test]
+fn huge_durations_are_refused_before_any_frame_is_made() {
+    for seconds in [1e20, 1e308, 4294967297.0, f64::INFINITY] {
+        let range = "expected seconds in (0, 3600]";
+        refused(
+            SynthAction::Stand { seconds, sway: 0.0 },
+            &format!("actions[0].seconds = {}", safehri::motion::synth::bounds::short(seconds)),
+        );
+        refused(
+            SynthAction::Turn {
+                degrees: 90.0,
+                seconds,
+            },
+            range,
+        );
+        refused(
+            SynthAction::Reach {
+                arm: Arm::Left,
+                target: [0.5, 0.0, 1.0],
+                seconds,
+            },
+            range,
+        );
+    }
+}
+
+#[test]
+fn far_waypoints_and_targets_are_refused() {
+    refused(
+        SynthAction::Walk {
+            waypoints: vec![[1.0, 0.0], [4294967297.0, 0.0]],
+            speed: 1.0,
+        },
+        "actions[0].waypoints[1][0] = 4294967297: expected metres in [-100, 100]",
+    );
+    refused(
+        SynthAction::Reach {
+            arm: Arm::Right,
+            target: [0.5, 0.0, 1e308],
+            seconds: 1.0,
+        },
+        "actions[0].target[2] = 1e308",
+    );
+    let script = SynthScript {
+        start: [-1e20, 0.0],
+        heading_deg: 0.0,
+        actions: vec![SynthAction::Stand {
+            seconds: 1.0,
+            sway: 0.0,
+        }],
+    };
+    let err = script.validate().unwrap_err().to_string();
+    assert!(err.contains("start[0] = -1e20"), "{err}");
+}
+
+#[test]
+fn speeds_angles_and_sways_have_ranges() {
+    refused(
+        SynthAction::Walk {
+            waypoints: vec![[1.0, 0.0]],
+            speed: 1e-300,
+        },
+        "speed = 1e-300: expected m/s in [0.1, 3]",
+    );
+    refused(
+        SynthAction::Turn {
+            degrees: 1e308,
+            seconds: 1.0,
+        },
+        "degrees = 1e308: expected degrees in [-360, 360]",
+    );
+    refused(
+        SynthAction::Stand {
+            seconds: 1.0,
+            sway: 0.2,
+        },
+        "sway = 0.2: expected metres in (-0.2, 0.2)",
+    );
+}
+
+#[test]
+fn a_script_longer_than_an_hour_is_refused() {
+    // Each action is in range; together they last 2 hours.
+    let script = SynthScript {
+        start: [0.0, 0.0],
+        heading_deg: 0.0,
+        actions: vec![
+            SynthAction::Stand {
+                seconds: 3600.0,
+                sway: 0.0,
+            };
+            2
+        ],
+    };
+    let err = script.validate().unwrap_err().to_string();
+    assert!(err.contains("lasts about 7200 s"), "{err}");
+    // Walking there and back along 100 m at 0.1 m/s: 2000 s each way.
+    let walk = |x: f64| SynthAction::Walk {
+        waypoints: vec![[x, 0.0]],
+        speed: 0.1,
+    };
+    let script = SynthScript {
+        start: [-100.0, 0.0],
+        heading_deg: 0.0,
+        actions: vec![walk(100.0), walk(-100.0)],
+    };
+    let err = script.validate().unwrap_err().to_string();
+    assert!(err.contains("lasts about 4000 s"), "{err}");
+}
+
+#[test]
+fn unknown_script_keys_are_refused() {
+    let err = toml::from_str::<SynthScript>(
+        r#"start = [0.0, 0.0]
+heading_deg = 0.0
+actions = [{ kind = "walk", waypoints = [[1.0, 0.0]], speed = 1.0, sped = 2.0 }]"#,
+    )
+    .unwrap_err();
+    assert!(err.message().contains("sped"), "{err}");
+    let err = toml::from_str::<SynthScript>(
+        "start = [0.0, 0.0]\nheading = 0.0\nheading_deg = 0.0\nactions = []",
+    )
+    .unwrap_err();
+    assert!(err.message().contains("heading"), "{err}");
 }
 
 #[test]

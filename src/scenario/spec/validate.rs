@@ -1,0 +1,296 @@
+//! The checks of a parsed scenario: every number within a physically
+//! sensible range and every combination consistent, each refusal naming the
+//! key, the value and what is allowed. They run before anything is built,
+//! so no number of a scenario sizes an allocation or a loop unchecked.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use super::{
+    HumanSource, HumanSpec, PlannerSpec, PredictorSpec, ScenarioError, ScenarioSpec, SensingSpec,
+    TaskSpec, TimingSpec,
+};
+use crate::motion::synth::bounds::{
+    ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S,
+};
+use crate::motion::synth::{SYNTHETIC_ACTIONS, SyntheticSet};
+use crate::plan::Condition;
+
+/// A goal's tolerance, joint-space distance.
+const TOLERANCE_RAD: Bounds = Bounds::above(0.0, PI, "radians");
+/// A joint-space goal's value (radians, or metres for a sliding joint); the
+/// runner checks it against the robot's limits.
+const JOINT_VALUE: Bounds = Bounds::closed(-100.0, 100.0, "joint positions (rad or m)");
+/// Times the goals are visited.
+const CYCLES: (usize, usize) = (1, 1000);
+/// Physics rate, Hz.
+const PHYSICS_HZ: (u32, u32) = (100, 10_000);
+/// A person's playback rate.
+const PLAYBACK_RATE: Bounds = Bounds::closed(0.1, 4.0, "a playback rate");
+/// Sensor noise, metres.
+const NOISE_M: Bounds = Bounds::below(0.0, 1.0, "metres");
+/// Probability that a joint drops out.
+const DROPOUT: Bounds = Bounds::below(0.0, 1.0, "a probability");
+/// Sensor latency, seconds.
+const LATENCY_S: Bounds = Bounds::below(0.0, 2.0, "seconds");
+/// Sampled futures per prediction.
+const SAMPLES: (usize, usize) = (1, 1024);
+/// Inflation factor λ on σ.
+const LAMBDA: Bounds = Bounds::closed(0.0, 10.0, "a factor");
+/// Trust threshold e_max, metres.
+const E_MAX_M: Bounds = Bounds::above(0.0, 10.0, "metres");
+/// Planner waypoints.
+const WAYPOINTS: (usize, usize) = (3, 500);
+/// Required clearance, metres.
+const MARGIN_M: Bounds = Bounds::below(0.0, 1.0, "metres");
+/// CHOMP iterations per replan.
+const ITERATIONS: (usize, usize) = (1, 1000);
+/// Wall-clock budget per replan, milliseconds.
+const BUDGET_MS: Bounds = Bounds::above(0.0, 60_000.0, "milliseconds");
+
+/// A key and what is wrong with its value.
+type Problem = (String, String);
+
+/// `value` within `bounds`, else a problem at `place`.
+fn number(place: &str, bounds: &Bounds, value: f64) -> Result<(), Problem> {
+    bounds.check(value).map_err(|e| (place.to_string(), e))
+}
+
+/// Every value within `bounds`, else a problem at `place[i]`.
+fn numbers(place: &str, bounds: &Bounds, values: &[f64]) -> Result<(), Problem> {
+    bounds
+        .check_all(values)
+        .map_err(|(i, e)| (format!("{place}[{i}]"), e))
+}
+
+/// A count in `lo..=hi`, else a problem at `place`.
+fn count<T: PartialOrd + std::fmt::Display>(
+    place: &str,
+    value: T,
+    (lo, hi): (T, T),
+) -> Result<(), Problem> {
+    if value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err((place.to_string(), format!("{value}: expected {lo} to {hi}")))
+    }
+}
+
+impl ScenarioSpec {
+    /// Checks values that parse but are out of range or inconsistent.
+    pub fn validate(&self, file: &Path) -> Result<(), ScenarioError> {
+        self.check()
+            .map_err(|(place, problem)| ScenarioError::Invalid {
+                file: file.into(),
+                place,
+                problem,
+            })
+    }
+
+    /// Every section's checks, in file order.
+    fn check(&self) -> Result<(), Problem> {
+        self.check_header()?;
+        self.check_places()?;
+        self.task.check()?;
+        for (i, h) in self.humans.iter().enumerate() {
+            h.check(&format!("humans[{i}]"))?;
+        }
+        self.timing.check()?;
+        self.sensing.check()?;
+        self.predictor.check()?;
+        self.planner.check()
+    }
+
+    /// Name, seeds and conditions.
+    fn check_header(&self) -> Result<(), Problem> {
+        if self.name.is_empty()
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err((
+                "name".into(),
+                format!(
+                    "'{}' must be non-empty letters, digits, '-' or '_'",
+                    self.name
+                ),
+            ));
+        }
+        if self.seeds.is_empty() {
+            return Err(("seeds".into(), "at least one seed is needed".into()));
+        }
+        if self.conditions.is_empty() {
+            return Err((
+                "conditions".into(),
+                "at least one condition is needed".into(),
+            ));
+        }
+        for (i, c) in self.conditions.iter().enumerate() {
+            if let Err(problem) = c.parse::<Condition>() {
+                return Err((format!("conditions[{i}]"), problem));
+            }
+            if self.conditions[..i].contains(c) {
+                return Err((format!("conditions[{i}]"), format!("'{c}' is listed twice")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Where the robot and the objects stand.
+    fn check_places(&self) -> Result<(), Problem> {
+        numbers("robot.base", &COORDINATE_M, &self.robot.base)?;
+        number("robot.base_yaw_deg", &ANGLE_DEG, self.robot.base_yaw_deg)?;
+        for (i, o) in self.environment.iter().enumerate() {
+            numbers(&format!("environment[{i}].position"), &COORDINATE_M, &o.position)?;
+            number(&format!("environment[{i}].yaw_deg"), &ANGLE_DEG, o.yaw_deg)?;
+        }
+        Ok(())
+    }
+}
+
+impl TaskSpec {
+    fn check(&self) -> Result<(), Problem> {
+        if self.goals.len() < 2 {
+            return Err((
+                "task.goals".into(),
+                "a pick-and-place task needs at least two goals".into(),
+            ));
+        }
+        for (i, g) in self.goals.iter().enumerate() {
+            let place = format!("task.goals[{i}]");
+            match (&g.joints, &g.position) {
+                (Some(q), None) if !q.is_empty() => {
+                    numbers(&format!("{place}.joints"), &JOINT_VALUE, q)?
+                }
+                (None, Some(p)) => numbers(&format!("{place}.position"), &COORDINATE_M, p)?,
+                _ => {
+                    return Err((
+                        place,
+                        "give exactly one of `joints = [...]` or `position = [x, y, z]`".into(),
+                    ));
+                }
+            }
+        }
+        number("task.dwell_s", &SPAN_S, self.dwell_s)?;
+        number("task.tolerance_rad", &TOLERANCE_RAD, self.tolerance_rad)?;
+        count("task.cycles", self.cycles, CYCLES)
+    }
+}
+
+impl HumanSpec {
+    /// Checks one person; `at` is its place (`humans[i]`).
+    fn check(&self, at: &str) -> Result<(), Problem> {
+        let place = |k: &str| format!("{at}.{k}");
+        self.check_source(at)?;
+        if let Some(s) = self.subaction
+            && !(s == 1 || s == 2)
+        {
+            return Err((place("subaction"), format!("{s}: expected 1 or 2")));
+        }
+        number(&place("start_s"), &SPAN_S, self.start_s)?;
+        if let Some(d) = self.duration_s {
+            number(&place("duration_s"), &DURATION_S, d)?;
+        }
+        let p = &self.placement;
+        numbers(&place("placement.position"), &COORDINATE_M, &p.position)?;
+        number(&place("placement.yaw_deg"), &ANGLE_DEG, p.yaw_deg)?;
+        number(&place("placement.time_offset_s"), &SHIFT_S, p.time_offset_s)?;
+        number(&place("placement.time_jitter_s"), &SPAN_S, p.time_jitter_s)?;
+        number(&place("placement.rate"), &PLAYBACK_RATE, p.rate)
+    }
+
+    /// Where the motion comes from: the keys each source needs, a valid
+    /// script or a known built-in sequence.
+    fn check_source(&self, at: &str) -> Result<(), Problem> {
+        let place = |k: &str| format!("{at}.{k}");
+        match self.source {
+            HumanSource::H36m => {
+                if self.subject.is_none() || self.action.is_none() {
+                    return Err((
+                        place("source"),
+                        "an h36m person needs `subject` and `action`".into(),
+                    ));
+                }
+                if self.script.is_some() {
+                    return Err((
+                        place("script"),
+                        "only synthetic people have a script".into(),
+                    ));
+                }
+                Ok(())
+            }
+            HumanSource::Synthetic => match (&self.script, &self.action) {
+                (Some(script), None) => script.check().map_err(|e| (place("script"), e)),
+                (None, Some(action)) => {
+                    if SyntheticSet::script(action, self.subaction.unwrap_or(1)).is_none() {
+                        return Err((
+                            place("action"),
+                            format!(
+                                "'{action}' is not a built-in synthetic sequence; expected one of {}",
+                                SYNTHETIC_ACTIONS.join(", ")
+                            ),
+                        ));
+                    }
+                    Ok(())
+                }
+                _ => Err((
+                    place("source"),
+                    "a synthetic person needs exactly one of `script` or `action`".into(),
+                )),
+            },
+        }
+    }
+}
+
+impl TimingSpec {
+    fn check(&self) -> Result<(), Problem> {
+        count("timing.physics_hz", self.physics_hz, PHYSICS_HZ)?;
+        count("timing.control_hz", self.control_hz, (1, self.physics_hz))?;
+        count("timing.replan_hz", self.replan_hz, (1, self.control_hz))?;
+        if !self.physics_hz.is_multiple_of(self.control_hz) {
+            return Err((
+                "timing.control_hz".into(),
+                format!(
+                    "{} Hz must divide physics_hz = {}",
+                    self.control_hz, self.physics_hz
+                ),
+            ));
+        }
+        if !self.control_hz.is_multiple_of(self.replan_hz) {
+            return Err((
+                "timing.replan_hz".into(),
+                format!(
+                    "{} Hz must divide control_hz = {}",
+                    self.replan_hz, self.control_hz
+                ),
+            ));
+        }
+        number("timing.duration_s", &DURATION_S, self.duration_s)
+    }
+}
+
+impl SensingSpec {
+    fn check(&self) -> Result<(), Problem> {
+        number("sensing.position_noise_m", &NOISE_M, self.position_noise_m)?;
+        number("sensing.joint_dropout", &DROPOUT, self.joint_dropout)?;
+        number("sensing.latency_s", &LATENCY_S, self.latency_s)
+    }
+}
+
+impl PredictorSpec {
+    fn check(&self) -> Result<(), Problem> {
+        count("predictor.samples", self.samples, SAMPLES)?;
+        number("predictor.lambda", &LAMBDA, self.lambda)?;
+        number("predictor.e_max_m", &E_MAX_M, self.e_max_m)
+    }
+}
+
+impl PlannerSpec {
+    fn check(&self) -> Result<(), Problem> {
+        count("planner.waypoints", self.waypoints, WAYPOINTS)?;
+        number("planner.margin_m", &MARGIN_M, self.margin_m)?;
+        count("planner.iterations", self.iterations, ITERATIONS)?;
+        number("planner.budget_ms", &BUDGET_MS, self.budget_ms)
+    }
+}
