@@ -3,13 +3,14 @@
 //! Each case must be a clean run or a clear error naming the key; never a
 //! panic, a hang or a process killed for memory.
 //!
-//! The in-process sweep (run by default) loads every case as a scenario
-//! and generates its synthetic people. The full sweep runs the `safehri`
-//! binary on every case under a 4 GiB address-space cap and a wall-clock
-//! limit:
+//! The in-process sweep loads every case as a scenario and generates its
+//! synthetic people; the binary sweep runs `safehri run` on every case (one
+//! seed, one condition, a 2 s episode; about 45 s on 2 idle cores, at the
+//! lowest CPU priority) under a 4 GiB address-space cap and a wall-clock
+//! limit. Both run by default; alone:
 //!
 //! ```text
-//! cargo test --release --test it number_sweep -- --ignored
+//! cargo test --release --test it number_sweep -- --nocapture
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -85,7 +86,8 @@ fn sites(text: &str) -> Vec<Site> {
                 && (c.is_ascii_digit() || (c == '-' && next_digit))
             {
                 let mut e = k + 1;
-                while e < chars.len() && matches!(chars[e].1, '0'..='9' | '.' | 'e' | 'E' | '+' | '-' | '_')
+                while e < chars.len()
+                    && matches!(chars[e].1, '0'..='9' | '.' | 'e' | 'E' | '+' | '-' | '_')
                 {
                     e += 1;
                 }
@@ -248,7 +250,7 @@ mod binary {
     use std::sync::Mutex;
     use std::time::{Duration, Instant};
 
-    use super::{Site, cases, describe, root};
+    use super::{cases, describe, root};
 
     /// How one run of the binary ended.
     enum Outcome {
@@ -258,6 +260,19 @@ mod binary {
         Refused(String),
         /// Anything else: a panic, a signal, a timeout.
         Failed(String),
+    }
+
+    /// Numbers whose in-range values can still be refused when the episode
+    /// is built, by the key they make wrong: a base moved away puts the
+    /// task's goals out of reach.
+    const REFUSED_AS: [(&str, &str); 1] = [("base", "task.goals")];
+
+    /// Whether a refusal names the swept key (or the key it makes wrong).
+    fn names_key(stderr: &str, key: &str) -> bool {
+        stderr.contains(key)
+            || REFUSED_AS
+                .iter()
+                .any(|&(k, other)| k == key && stderr.contains(other))
     }
 
     /// Address-space cap of a case, bytes.
@@ -279,9 +294,13 @@ mod binary {
             .stdin(Stdio::null())
             .stdout(std::fs::File::create(&out).unwrap())
             .stderr(std::fs::File::create(&err).unwrap());
-        // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+        // SAFETY: setrlimit and setpriority are async-signal-safe system
+        // calls; nothing else runs between fork and exec.
         unsafe {
             cmd.pre_exec(|| {
+                // The lowest priority: the other tests of the run, some of
+                // them on wall-clock budgets, keep the CPU they need.
+                libc::setpriority(libc::PRIO_PROCESS, 0, 19);
                 let cap = libc::rlimit {
                     rlim_cur: MEMORY_CAP,
                     rlim_max: MEMORY_CAP,
@@ -317,15 +336,13 @@ mod binary {
     /// key in the message; no panic, no signal (the memory cap turns a runaway
     /// allocation into an abort), no timeout.
     #[test]
-    #[ignore = "runs the binary on about 490 cases, some minutes on 2 cores: \
-                cargo test --release --test it number_sweep -- --ignored"]
     fn every_demo_number_runs_cleanly_or_is_refused_by_key_in_the_binary() {
         let tmp = tempfile::tempdir().unwrap();
         let cases = cases();
         let next = Mutex::new(0usize);
         let failures = Mutex::new(Vec::new());
         let ran = Mutex::new(0usize);
-        let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(2));
         std::thread::scope(|scope| {
             for _ in 0..workers {
                 scope.spawn(|| {
@@ -347,7 +364,7 @@ mod binary {
                                 *ran.lock().unwrap() += 1;
                                 None
                             }
-                            Outcome::Refused(stderr) if stderr.contains(&site.key) => None,
+                            Outcome::Refused(stderr) if names_key(&stderr, &site.key) => None,
                             Outcome::Refused(stderr) => {
                                 Some(format!("the error does not name the key: {stderr}"))
                             }

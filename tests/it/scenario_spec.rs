@@ -184,7 +184,10 @@ fn huge_script_durations_and_distances_are_refused() {
     // These were killed for memory (or hung) while generating the motion.
     for seconds in ["1e20", "1e308"] {
         refused_at(
-            &person(&format!(r#"{{ kind = "stand", seconds = {seconds}, sway = 0.0 }}"#), ""),
+            &person(
+                &format!(r#"{{ kind = "stand", seconds = {seconds}, sway = 0.0 }}"#),
+                "",
+            ),
             "humans[0].script",
             &format!("actions[0].seconds = {seconds}: expected seconds in (0, 3600]"),
         );
@@ -222,21 +225,77 @@ fn huge_start_and_duration_of_a_person_are_refused() {
 #[test]
 fn every_number_has_a_range() {
     let cases = [
-        ("[robot]\nbase = [0.0, 0.0, 1e20]", "robot.base[2]", "metres in [-100, 100]"),
-        ("[robot]\nbase_yaw_deg = inf", "robot.base_yaw_deg", "degrees in [-360, 360]"),
-        ("[task]\ndwell_s = 1e20", "task.dwell_s", "seconds in [0, 3600]"),
-        ("[task]\ncycles = 4294967297", "task.cycles", "4294967297: expected 1 to 1000"),
-        ("[task]\ntolerance_rad = 1e308", "task.tolerance_rad", "radians in (0, 3.14"),
-        ("[timing]\nphysics_hz = 0", "timing.physics_hz", "0: expected 100 to 10000"),
-        ("[timing]\nreplan_hz = 0", "timing.replan_hz", "0: expected 1 to 50"),
+        (
+            "[robot]\nbase = [0.0, 0.0, 1e20]",
+            "robot.base[2]",
+            "metres in [-100, 100]",
+        ),
+        (
+            "[robot]\nbase_yaw_deg = inf",
+            "robot.base_yaw_deg",
+            "degrees in [-360, 360]",
+        ),
+        (
+            "[task]\ndwell_s = 1e20",
+            "task.dwell_s",
+            "seconds in [0, 3600]",
+        ),
+        (
+            "[task]\ncycles = 4294967297",
+            "task.cycles",
+            "4294967297: expected 1 to 1000",
+        ),
+        (
+            "[task]\ntolerance_rad = 1e308",
+            "task.tolerance_rad",
+            "radians in (0, 3.14",
+        ),
+        (
+            "[timing]\nphysics_hz = 0",
+            "timing.physics_hz",
+            "0: expected 100 to 10000",
+        ),
+        (
+            "[timing]\nreplan_hz = 0",
+            "timing.replan_hz",
+            "0: expected 1 to 50",
+        ),
         ("[timing]\nduration_s = 1e-300", "", ""),
-        ("[timing]\nduration_s = 4294967297", "timing.duration_s", "seconds in (0, 3600]"),
-        ("[sensing]\nlatency_s = nan", "sensing.latency_s", "NaN: expected seconds in [0, 2)"),
-        ("[predictor]\nlambda = 1e308", "predictor.lambda", "a factor in [0, 10]"),
-        ("[predictor]\ne_max_m = -1", "predictor.e_max_m", "metres in (0, 10]"),
-        ("[planner]\niterations = 4294967297", "planner.iterations", "expected 1 to 1000"),
-        ("[planner]\nmargin_m = -1", "planner.margin_m", "metres in [0, 1)"),
-        ("[planner]\nwaypoints = 0", "planner.waypoints", "expected 3 to 500"),
+        (
+            "[timing]\nduration_s = 4294967297",
+            "timing.duration_s",
+            "seconds in (0, 3600]",
+        ),
+        (
+            "[sensing]\nlatency_s = nan",
+            "sensing.latency_s",
+            "NaN: expected seconds in [0, 2)",
+        ),
+        (
+            "[predictor]\nlambda = 1e308",
+            "predictor.lambda",
+            "a factor in [0, 10]",
+        ),
+        (
+            "[predictor]\ne_max_m = -1",
+            "predictor.e_max_m",
+            "metres in (0, 10]",
+        ),
+        (
+            "[planner]\niterations = 4294967297",
+            "planner.iterations",
+            "expected 1 to 1000",
+        ),
+        (
+            "[planner]\nmargin_m = -1",
+            "planner.margin_m",
+            "metres in [0, 1)",
+        ),
+        (
+            "[planner]\nwaypoints = 0",
+            "planner.waypoints",
+            "expected 3 to 500",
+        ),
     ];
     for (section, place, problem) in cases {
         // Sections of MINIMAL are extended in place, new ones appended.

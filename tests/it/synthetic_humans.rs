@@ -134,7 +134,10 @@ fn huge_durations_are_refused_before_any_frame_is_made() {
         let range = "expected seconds in (0, 3600]";
         refused(
             SynthAction::Stand { seconds, sway: 0.0 },
-            &format!("actions[0].seconds = {}", safehri::motion::synth::bounds::short(seconds)),
+            &format!(
+                "actions[0].seconds = {}",
+                safehri::motion::synth::bounds::short(seconds)
+            ),
         );
         refused(
             SynthAction::Turn {

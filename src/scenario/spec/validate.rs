@@ -10,9 +10,7 @@ use super::{
     HumanSource, HumanSpec, PlannerSpec, PredictorSpec, ScenarioError, ScenarioSpec, SensingSpec,
     TaskSpec, TimingSpec,
 };
-use crate::motion::synth::bounds::{
-    ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S,
-};
+use crate::motion::synth::bounds::{ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S};
 use crate::motion::synth::{SYNTHETIC_ACTIONS, SyntheticSet};
 use crate::plan::Condition;
 
@@ -142,7 +140,11 @@ impl ScenarioSpec {
         numbers("robot.base", &COORDINATE_M, &self.robot.base)?;
         number("robot.base_yaw_deg", &ANGLE_DEG, self.robot.base_yaw_deg)?;
         for (i, o) in self.environment.iter().enumerate() {
-            numbers(&format!("environment[{i}].position"), &COORDINATE_M, &o.position)?;
+            numbers(
+                &format!("environment[{i}].position"),
+                &COORDINATE_M,
+                &o.position,
+            )?;
             number(&format!("environment[{i}].yaw_deg"), &ANGLE_DEG, o.yaw_deg)?;
         }
         Ok(())
