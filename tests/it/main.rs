@@ -10,6 +10,7 @@ mod experiment;
 mod h36m_data;
 mod h36m_malformed;
 mod layers;
+mod number_sweep;
 mod plan;
 mod predict_fmp;
 mod predict_model_file;
