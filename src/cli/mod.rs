@@ -90,3 +90,34 @@ fn save_json(path: Option<&Path>, value: &impl Serialize) -> Result<()> {
     }
     Ok(())
 }
+
+/// The command-line flag that fixes a library error, where one does: the
+/// library's messages name scenario keys and configuration fields, the CLI
+/// adds its own spelling.
+pub fn flag_hint(error: &anyhow::Error) -> Option<&'static str> {
+    use safehri::motion::MotionError;
+    use safehri::predict::eval::EvalError;
+    error.chain().find_map(|cause| {
+        let motion = cause.downcast_ref::<MotionError>().or_else(|| {
+            match cause.downcast_ref::<EvalError>() {
+                Some(EvalError::Motion(m)) => Some(m),
+                _ => None,
+            }
+        });
+        if let Some(MotionError::MissingFolder { .. }) = motion {
+            return Some("pass --data DIR (or set SAFEHRI_DATA)");
+        }
+        match cause.downcast_ref::<EvalError>() {
+            Some(EvalError::Config(m)) if m.starts_with("horizons_ms") => {
+                Some("set the horizons with --horizons-ms")
+            }
+            Some(EvalError::Config(m)) if m.starts_with("samples") => {
+                Some("set the samples with --samples N")
+            }
+            Some(EvalError::Config(m)) if m.contains("-joint set") => {
+                Some("pick the joint set with --joints 17|22|32")
+            }
+            _ => None,
+        }
+    })
+}

@@ -125,6 +125,24 @@ fn bad_flags_fail_with_a_clear_message() {
         );
         assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
     }
+    // The library names the configuration; the CLI adds the flag that fixes it.
+    for (args, hint) in [
+        (
+            vec!["eval", "--synthetic", "--horizons-ms", "90"],
+            "hint: set the horizons with --horizons-ms",
+        ),
+        (
+            vec!["eval", "--data", "/no/such/folder"],
+            "hint: pass --data DIR",
+        ),
+    ] {
+        let out = safehri().args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains(hint),
+            "{args:?}: '{stderr}' should contain '{hint}'"
+        );
+    }
 }
 
 #[test]
