@@ -78,42 +78,8 @@ pub fn bench_plan(
     let config = PlannerConfig::default();
     let k = config.waypoints;
     let mut planner = Planner::new(robot.clone(), config)?;
-    // Two configurations: the neutral one turned ±0.9 rad about the base,
-    // shoulder and elbow bent forward (reaching over the person's path).
-    let neutral = model.neutral();
-    let mut a = neutral.clone();
-    let mut b = neutral.clone();
-    if n >= 1 {
-        a[0] = (neutral[0] - 0.9).clamp(robot.limits.lower[0], robot.limits.upper[0]);
-        b[0] = (neutral[0] + 0.9).clamp(robot.limits.lower[0], robot.limits.upper[0]);
-    }
-    if n >= 2 {
-        a[1] = (neutral[1] + 0.5).clamp(robot.limits.lower[1], robot.limits.upper[1]);
-        b[1] = a[1];
-    }
-    robot.limits.clamp(&mut a);
-    robot.limits.clamp(&mut b);
-    let seconds = 0.1 * replans as f64 + 4.0;
-    let mut actions = Vec::new();
-    let mut t = 0.0;
-    while t < seconds + 4.0 {
-        actions.push(SynthAction::Walk {
-            waypoints: vec![[0.8, 1.2]],
-            speed: 1.0,
-        });
-        actions.push(SynthAction::Walk {
-            waypoints: vec![[0.8, -1.2]],
-            speed: 1.0,
-        });
-        t += 6.0;
-    }
-    let human = SynthScript {
-        start: [0.8, -1.2],
-        heading_deg: 90.0,
-        actions,
-    }
-    .generate()?
-    .select(JointSet::J17);
+    let (a, b) = shuttle_configurations(&model, &robot);
+    let human = walker(replans)?;
     let mut state = RobotState {
         q: a.clone(),
         qd: vec![0.0; n],
@@ -224,4 +190,56 @@ pub fn bench_plan(
         min_planned_clearance: min_clear,
         threads: rayon::current_num_threads(),
     })
+}
+
+/// The two configurations the arm shuttles between: the neutral one turned
+/// ±0.9 rad about the base, shoulder and elbow bent forward (reaching over
+/// the person's path).
+fn shuttle_configurations(
+    model: &crate::robot::RobotModel,
+    robot: &PlanRobot,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = robot.dof();
+    let neutral = model.neutral();
+    let mut a = neutral.clone();
+    let mut b = neutral.clone();
+    if n >= 1 {
+        a[0] = (neutral[0] - 0.9).clamp(robot.limits.lower[0], robot.limits.upper[0]);
+        b[0] = (neutral[0] + 0.9).clamp(robot.limits.lower[0], robot.limits.upper[0]);
+    }
+    if n >= 2 {
+        a[1] = (neutral[1] + 0.5).clamp(robot.limits.lower[1], robot.limits.upper[1]);
+        b[1] = a[1];
+    }
+    robot.limits.clamp(&mut a);
+    robot.limits.clamp(&mut b);
+    (a, b)
+}
+
+/// The person walking back and forth 0.8 m in front of the base at 1 m/s,
+/// long enough for `replans` replans 0.1 s apart.
+fn walker(
+    replans: usize,
+) -> Result<crate::motion::Motion, Box<dyn std::error::Error + Send + Sync>> {
+    let seconds = 0.1 * replans as f64 + 4.0;
+    let mut actions = Vec::new();
+    let mut t = 0.0;
+    while t < seconds + 4.0 {
+        actions.push(SynthAction::Walk {
+            waypoints: vec![[0.8, 1.2]],
+            speed: 1.0,
+        });
+        actions.push(SynthAction::Walk {
+            waypoints: vec![[0.8, -1.2]],
+            speed: 1.0,
+        });
+        t += 6.0;
+    }
+    Ok(SynthScript {
+        start: [0.8, -1.2],
+        heading_deg: 90.0,
+        actions,
+    }
+    .generate()?
+    .select(JointSet::J17))
 }

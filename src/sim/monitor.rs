@@ -245,77 +245,47 @@ impl Monitor {
     pub fn observe(&mut self, world: &World) -> &TickMetrics {
         self.started.clear();
         self.ended.clear();
+        let spheres = arm_spheres(world);
+        let mut contacts = Vec::new();
+        let (best, best_pair) = robot_human(world, &spheres, &mut contacts);
+        self.self_contacts(world, &spheres, &mut contacts);
+        environment_contacts(world, &spheres, &mut contacts);
+        let merged = merge_samples(contacts);
+        let time = world.time();
+        self.update_events(&merged, time);
+        let (closest, v_r, v_h) = self.closest_pair(world, best_pair, time);
+        let ssm = SsmState::evaluate(&self.params, best, v_r, v_h);
+        if ssm.violated {
+            self.violations += 1;
+        }
+        if best < self.min_clearance {
+            self.min_clearance = best;
+            self.min_time = time;
+            self.min_pair = closest.clone();
+        }
+        self.ticks += 1;
+        self.last = Some(TickMetrics {
+            tick: world.tick(),
+            time,
+            clearance: best,
+            closest,
+            speed_toward_human: v_r,
+            human_speed: v_h,
+            ssm,
+            contacts: merged,
+        });
+        self.last.as_ref().expect("just set")
+    }
+
+    /// Contacts between pairs of arm links that may touch.
+    fn self_contacts(
+        &self,
+        world: &World,
+        spheres: &[ArmSphere],
+        contacts: &mut Vec<ContactSample>,
+    ) {
         let model = world.model();
         let cols = world.arm_colliders();
-        // World bounding spheres of the arm colliders.
-        let spheres: Vec<(Point3<f64>, f64, Pose)> = cols
-            .iter()
-            .map(|c| {
-                let (pose, shape) = world.collider(c.handle);
-                let bs = shape.compute_local_bounding_sphere();
-                let center = pose.transform_point(bs.center);
-                (Point3::from(v3(center)), bs.radius as f64, pose)
-            })
-            .collect();
-        let mut contacts = Vec::new();
-        // Robot–human.
-        let mut best = f64::INFINITY;
-        let mut best_pair: Option<BestPair> = None;
-        for h in 0..world.human_count() {
-            let caps = world.human_capsules(h);
-            let mut cands: Vec<(f64, usize, usize)> = Vec::new();
-            for (ci, (c, r, _)) in spheres.iter().enumerate() {
-                for (si, cap) in caps.iter().enumerate() {
-                    let lb = point_segment(c, &cap.a, &cap.b) - r - cap.radius;
-                    cands.push((lb, ci, si));
-                }
-            }
-            // Exact queries only where the lower bound can beat the best
-            // distance or may be a contact: query the most promising pair
-            // first, then the pairs whose bound is below max(its distance,
-            // 0), in order of their bounds.
-            let Some(k) = (0..cands.len()).min_by(|&x, &y| cands[x].0.total_cmp(&cands[y].0))
-            else {
-                continue;
-            };
-            let first = cands.swap_remove(k);
-            let d0 = exact(world, cols[first.1].handle, &caps[first.2], best)
-                .map_or(f64::INFINITY, |c| c.dist as f64);
-            let cut = d0.min(best).max(0.0);
-            let mut order = vec![first];
-            let mut rest: Vec<(f64, usize, usize)> =
-                cands.into_iter().filter(|c| c.0 <= cut).collect();
-            rest.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
-            order.extend(rest);
-            for (lb, ci, si) in order {
-                if lb > best && lb > 0.0 {
-                    break;
-                }
-                if let Some(c) = exact(world, cols[ci].handle, &caps[si], best) {
-                    let d = c.dist as f64;
-                    if d <= 0.0 {
-                        contacts.push(ContactSample {
-                            kind: ContactKind::RobotHuman,
-                            a: model.links[cols[ci].link].name.clone(),
-                            b: format!("human{h}/{}", SEGMENTS[si].name),
-                            depth: -d,
-                        });
-                    }
-                    if d < best {
-                        best = d;
-                        best_pair = Some((
-                            ci,
-                            h,
-                            si,
-                            Point3::from(v3(c.point1)),
-                            Point3::from(v3(c.point2)),
-                            v3(c.normal1),
-                        ));
-                    }
-                }
-            }
-        }
-        // Self contacts.
         for &(i, j) in &self.self_pairs {
             let (ci, ri, pi) = &spheres[i];
             let (cj, rj, pj) = &spheres[j];
@@ -335,46 +305,20 @@ impl Monitor {
                 });
             }
         }
-        // Environment contacts (the arm's root link is mounted, so skipped).
-        for obj in world.env() {
-            for ec in &obj.colliders {
-                let (pe, se) = world.collider(ec.handle);
-                let bs = se.compute_local_bounding_sphere();
-                let ce = Point3::from(v3(pe.transform_point(bs.center)));
-                for (ci, (c, r, pose)) in spheres.iter().enumerate() {
-                    if cols[ci].link == model.root || (c - ce).norm() > r + bs.radius as f64 {
-                        continue;
-                    }
-                    let s = world.collider(cols[ci].handle).1;
-                    if let Ok(Some(k)) = query::contact(pose, s.as_ref(), &pe, se.as_ref(), 0.0)
-                        && k.dist <= 0.0
-                    {
-                        contacts.push(ContactSample {
-                            kind: ContactKind::Environment,
-                            a: model.links[cols[ci].link].name.clone(),
-                            b: format!("{}/{}", obj.model.name, obj.model.links[ec.link].name),
-                            depth: -(k.dist as f64),
-                        });
-                    }
-                }
-            }
-        }
-        // Merge samples of the same pair (several colliders per link).
-        let mut merged: Vec<ContactSample> = Vec::new();
-        for c in contacts {
-            if let Some(m) = merged
-                .iter_mut()
-                .find(|m| m.kind == c.kind && m.a == c.a && m.b == c.b)
-            {
-                m.depth = m.depth.max(c.depth);
-            } else {
-                merged.push(c);
-            }
-        }
-        let time = world.time();
-        self.update_events(&merged, time);
+    }
+
+    /// The closest robot-human pair, the robot's speed toward the person
+    /// there and the person's speed.
+    fn closest_pair(
+        &self,
+        world: &World,
+        best_pair: Option<BestPair>,
+        time: f64,
+    ) -> (Option<ClosestPair>, f64, f64) {
+        let model = world.model();
+        let cols = world.arm_colliders();
         // Closest pair, speeds, SSM.
-        let (closest, v_r, v_h) = match best_pair {
+        match best_pair {
             Some((ci, h, si, pr, ph, n1)) => {
                 let link = cols[ci].link;
                 let v = world.arm_point_velocity(link, &pr);
@@ -399,28 +343,7 @@ impl Monitor {
                 )
             }
             None => (None, 0.0, self.params.human_speed),
-        };
-        let ssm = SsmState::evaluate(&self.params, best, v_r, v_h);
-        if ssm.violated {
-            self.violations += 1;
         }
-        if best < self.min_clearance {
-            self.min_clearance = best;
-            self.min_time = time;
-            self.min_pair = closest.clone();
-        }
-        self.ticks += 1;
-        self.last = Some(TickMetrics {
-            tick: world.tick(),
-            time,
-            clearance: best,
-            closest,
-            speed_toward_human: v_r,
-            human_speed: v_h,
-            ssm,
-            contacts: merged,
-        });
-        self.last.as_ref().expect("just set")
     }
 
     fn update_events(&mut self, samples: &[ContactSample], time: f64) {
@@ -534,4 +457,133 @@ fn segment_speed(vel: &[Vector3<f64>; 17], si: usize) -> f64 {
         SegmentEnds::Hand { wrist, .. } => vel[wrist].norm(),
         SegmentEnds::Foot { ankle, .. } => vel[ankle].norm(),
     }
+}
+
+/// World bounding sphere (centre, radius) and pose of one arm collider.
+type ArmSphere = (Point3<f64>, f64, Pose);
+
+/// World bounding spheres of the arm colliders, in collider order.
+fn arm_spheres(world: &World) -> Vec<ArmSphere> {
+    world
+        .arm_colliders()
+        .iter()
+        .map(|c| {
+            let (pose, shape) = world.collider(c.handle);
+            let bs = shape.compute_local_bounding_sphere();
+            let center = pose.transform_point(bs.center);
+            (Point3::from(v3(center)), bs.radius as f64, pose)
+        })
+        .collect()
+}
+
+/// Robot-human contacts into `contacts`, and the smallest robot-human
+/// distance with its pair.
+fn robot_human(
+    world: &World,
+    spheres: &[ArmSphere],
+    contacts: &mut Vec<ContactSample>,
+) -> (f64, Option<BestPair>) {
+    let model = world.model();
+    let cols = world.arm_colliders();
+    let mut best = f64::INFINITY;
+    let mut best_pair: Option<BestPair> = None;
+    for h in 0..world.human_count() {
+        let caps = world.human_capsules(h);
+        let mut cands: Vec<(f64, usize, usize)> = Vec::new();
+        for (ci, (c, r, _)) in spheres.iter().enumerate() {
+            for (si, cap) in caps.iter().enumerate() {
+                let lb = point_segment(c, &cap.a, &cap.b) - r - cap.radius;
+                cands.push((lb, ci, si));
+            }
+        }
+        // Exact queries only where the lower bound can beat the best
+        // distance or may be a contact: query the most promising pair
+        // first, then the pairs whose bound is below max(its distance,
+        // 0), in order of their bounds.
+        let Some(k) = (0..cands.len()).min_by(|&x, &y| cands[x].0.total_cmp(&cands[y].0)) else {
+            continue;
+        };
+        let first = cands.swap_remove(k);
+        let d0 = exact(world, cols[first.1].handle, &caps[first.2], best)
+            .map_or(f64::INFINITY, |c| c.dist as f64);
+        let cut = d0.min(best).max(0.0);
+        let mut order = vec![first];
+        let mut rest: Vec<(f64, usize, usize)> = cands.into_iter().filter(|c| c.0 <= cut).collect();
+        rest.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        order.extend(rest);
+        for (lb, ci, si) in order {
+            if lb > best && lb > 0.0 {
+                break;
+            }
+            if let Some(c) = exact(world, cols[ci].handle, &caps[si], best) {
+                let d = c.dist as f64;
+                if d <= 0.0 {
+                    contacts.push(ContactSample {
+                        kind: ContactKind::RobotHuman,
+                        a: model.links[cols[ci].link].name.clone(),
+                        b: format!("human{h}/{}", SEGMENTS[si].name),
+                        depth: -d,
+                    });
+                }
+                if d < best {
+                    best = d;
+                    best_pair = Some((
+                        ci,
+                        h,
+                        si,
+                        Point3::from(v3(c.point1)),
+                        Point3::from(v3(c.point2)),
+                        v3(c.normal1),
+                    ));
+                }
+            }
+        }
+    }
+    (best, best_pair)
+}
+
+/// Contacts of the arm with static objects (the arm's root link is
+/// mounted, so skipped).
+fn environment_contacts(world: &World, spheres: &[ArmSphere], contacts: &mut Vec<ContactSample>) {
+    let model = world.model();
+    let cols = world.arm_colliders();
+    for obj in world.env() {
+        for ec in &obj.colliders {
+            let (pe, se) = world.collider(ec.handle);
+            let bs = se.compute_local_bounding_sphere();
+            let ce = Point3::from(v3(pe.transform_point(bs.center)));
+            for (ci, (c, r, pose)) in spheres.iter().enumerate() {
+                if cols[ci].link == model.root || (c - ce).norm() > r + bs.radius as f64 {
+                    continue;
+                }
+                let s = world.collider(cols[ci].handle).1;
+                if let Ok(Some(k)) = query::contact(pose, s.as_ref(), &pe, se.as_ref(), 0.0)
+                    && k.dist <= 0.0
+                {
+                    contacts.push(ContactSample {
+                        kind: ContactKind::Environment,
+                        a: model.links[cols[ci].link].name.clone(),
+                        b: format!("{}/{}", obj.model.name, obj.model.links[ec.link].name),
+                        depth: -(k.dist as f64),
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// Samples of the same pair merged (several colliders per link), deepest kept.
+fn merge_samples(contacts: Vec<ContactSample>) -> Vec<ContactSample> {
+    let mut merged: Vec<ContactSample> = Vec::new();
+    for c in contacts {
+        if let Some(m) = merged
+            .iter_mut()
+            .find(|m| m.kind == c.kind && m.a == c.a && m.b == c.b)
+        {
+            m.depth = m.depth.max(c.depth);
+        } else {
+            merged.push(c);
+        }
+    }
+    merged
 }
