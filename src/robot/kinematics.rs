@@ -257,7 +257,7 @@ pub fn rapier_forward_kinematics(
     use rapier3d::geometry::ColliderSet;
     use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-    use crate::sim::world::{to_iso, to_pose};
+    use super::pose::{to_iso, to_pose};
 
     let options = UrdfLoaderOptions {
         create_colliders_from_collision_shapes: false,

@@ -1,13 +1,16 @@
 //! Robots: URDF loading ([`urdf`]), collision proxies for planning
-//! ([`proxies`]) and kinematics with Jacobians ([`kinematics`]).
+//! ([`proxies`]), kinematics with Jacobians ([`kinematics`]) and the pose
+//! conversions between nalgebra and Rapier ([`pose`]).
 //!
 //! [`RobotInfo`] is the summary `safehri robot info` prints.
 
 pub mod kinematics;
+pub mod pose;
 pub mod proxies;
 pub mod urdf;
 
 pub use kinematics::{FkResult, Kinematics, ProxyState};
+pub use pose::{to_iso, to_pose};
 pub use proxies::{Proxy, ProxyShape, compute_proxies};
 pub use urdf::{JointKind, LoadOptions, RobotModel, UrdfError, load_urdf};
 

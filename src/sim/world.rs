@@ -32,11 +32,12 @@ use rapier3d::dynamics::{
 use rapier3d::geometry::{
     ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode, SharedShape,
 };
-use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::math::{Pose, Vector};
 use rapier3d::pipeline::PhysicsWorld;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use super::human::{Capsule, HumanReplay, SEGMENTS};
+use crate::robot::pose::{to_iso, to_pose};
 use crate::robot::urdf::{JointKind, RobotModel};
 use crate::robot::{FkResult, Kinematics};
 
@@ -188,28 +189,6 @@ pub enum Owner {
     Human(usize, usize),
     /// An environment object: object index, link index.
     Env(usize, usize),
-}
-
-/// nalgebra f64 isometry → rapier pose.
-pub fn to_pose(iso: &Isometry3<f64>) -> Pose {
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    Pose::from_parts(
-        Vector::new(t.x as f32, t.y as f32, t.z as f32),
-        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32).normalize(),
-    )
-}
-
-/// rapier pose → nalgebra f64 isometry.
-pub fn to_iso(p: &Pose) -> Isometry3<f64> {
-    let t = p.translation;
-    let r = p.rotation;
-    Isometry3::from_parts(
-        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
-        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
-        )),
-    )
 }
 
 const ARM_GROUP: Group = Group::GROUP_1;

@@ -97,7 +97,8 @@ fn unknown_package_names_the_package_and_the_search_path() {
         }
         other => panic!("expected an unknown-package error, got {other:?}"),
     }
-    assert!(e.to_string().contains("--package-path"), "{e}");
+    assert!(e.to_string().contains("robot.package_paths"), "{e}");
+    assert!(!e.to_string().contains("--package-path"), "{e}");
 }
 
 #[test]
@@ -364,7 +365,7 @@ fn proxies_cover_their_links_geometry() {
                 m.links[px.link].name,
                 px.volume_ratio
             );
-            let iso = safehri::sim::world::to_pose(&c.local);
+            let iso = safehri::robot::pose::to_pose(&c.local);
             let aabb = c.shape.compute_aabb(&iso);
             let mut inside = 0;
             for _ in 0..4000 {
