@@ -1,0 +1,364 @@
+//! The QP refinement (Clarabel 0.11): sequential QP steps around CHOMP's
+//! result that enforce what CHOMP only encourages.
+//!
+//! Each step linearises the clearance of every critical (proxy, capsule,
+//! time) triple at the current trajectory, `d(q⁰) + J (q - q⁰) ≥ d_safe`
+//! (triples closer than `d_safe + activation`), and solves
+//!
+//! ```text
+//! min ½ (x - x⁰)ᵀ (M + ρI) (x - x⁰) + ∇f(x⁰)ᵀ (x - x⁰)
+//! ```
+//!
+//! (the quadratic cost terms exactly, plus a proximal term) subject to the
+//! constraints, each a named object ([`Constraint`]): the current state as
+//! an equality, joint position limits, a trust region |x - x⁰|∞ ≤ Δ,
+//! velocity and acceleration limits (finite differences, the first
+//! acceleration anchored by the current velocity) and the clearances. The
+//! variables are `q_0 … q_H`, `H` = [`QpConfig::max_certified`] (1 s by
+//! default): later waypoints keep CHOMP's result (made limit-feasible by
+//! [`limit_filter`] first), joined to the head by velocity and acceleration
+//! rows, and are re-planned long before the robot gets there. Clearance
+//! rows are soft with an exact l1 penalty, so the QP is solvable whenever
+//! the limits are; a remaining shortfall means infeasible. Solved or
+//! AlmostSolved gives a new trajectory
+//! whose true clearance is re-checked; any other status, or clearance still
+//! violated after the last step, is [`QpOutcome::Infeasible`], which
+//! triggers the fallback.
+//!
+//! [`refine`] runs in named stages, one file each: the objective of a step
+//! (`objective`), the constraint rows (`constraints`), the Clarabel solve
+//! (`solve`), and the checks of the result (`checks`).
+
+mod checks;
+mod constraints;
+mod objective;
+mod solve;
+
+use std::time::{Duration, Instant};
+
+use clarabel::solver::SolverStatus;
+
+use super::chomp::waypoint_states;
+use super::costs::{BandMatrix, CostSet, TrajectoryShape};
+use super::obstacles::PredictedObstacles;
+use super::{JointLimits, PlanError, PlanRobot};
+use crate::robot::ProxyState;
+
+pub use checks::{limit_filter, limit_violation, min_clearance};
+pub use constraints::{
+    AccelerationLimits, Clearance, Constraint, InitialState, PositionLimits, QpBuilder, QpContext,
+    TrustRegion, VelocityLimits, default_constraints,
+};
+
+/// The QP's parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpConfig {
+    /// Required clearance between proxies and capsules, m.
+    pub d_safe: f64,
+    /// Triples closer than `d_safe + activation` get a clearance row, m.
+    pub activation: f64,
+    /// Trust region Δ per SQP step, rad (or m).
+    pub trust_region: f64,
+    /// Proximal weight ρ.
+    pub proximal: f64,
+    /// Most SQP steps.
+    pub max_steps: usize,
+    /// Clearance shortfall accepted as feasible, m.
+    pub tolerance: f64,
+    /// Interior-point iterations per solve.
+    pub max_solver_iterations: u32,
+    /// Time limit per solve.
+    pub time_limit: Duration,
+    /// Skip the QP when CHOMP's result already satisfies every constraint.
+    pub skip_if_feasible: bool,
+    /// Waypoints certified at least, even past T* (where the grown
+    /// volumes apply).
+    pub min_certified: usize,
+    /// Waypoints certified at most: the plan is replaced long before its
+    /// end (a replan every 0.1–0.2 s; stopping from full speed takes about
+    /// 0.2 s at the default limits), so clearance beyond this horizon is
+    /// left to the cost.
+    pub max_certified: usize,
+    /// Penalty per metre of clearance slack (an exact l1 penalty: the QP
+    /// stays solvable, and a remaining slack means infeasible).
+    pub slack_penalty: f64,
+}
+
+impl Default for QpConfig {
+    fn default() -> Self {
+        QpConfig {
+            d_safe: 0.05,
+            activation: 0.10,
+            trust_region: 0.25,
+            proximal: 1e-2,
+            max_steps: 4,
+            tolerance: 2e-3,
+            max_solver_iterations: 100,
+            time_limit: Duration::from_millis(50),
+            skip_if_feasible: false,
+            min_certified: 5,
+            max_certified: 25,
+            slack_penalty: 1e4,
+        }
+    }
+}
+
+/// The QP's verdict.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case", tag = "outcome", content = "reason")]
+pub enum QpOutcome {
+    /// Every constraint holds.
+    Feasible,
+    /// No feasible plan: why.
+    Infeasible(String),
+}
+
+/// What the refinement did.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct QpReport {
+    /// The verdict.
+    pub outcome: QpOutcome,
+    /// SQP steps solved.
+    pub steps: usize,
+    /// Interior-point iterations, all steps.
+    pub solver_iterations: u32,
+    /// Constraint rows of the last step.
+    pub rows: usize,
+    /// Clearance rows of the last step.
+    pub clearance_rows: usize,
+    /// Waypoints whose clearance is certified: `1..=certified` (T*, at
+    /// least [`QpConfig::min_certified`]).
+    pub certified: usize,
+    /// Smallest true clearance of the result over moving proxies and the
+    /// certified waypoints, m (infinite without obstacles).
+    pub min_clearance: f64,
+    /// Largest limit violation of the result (position, velocity and
+    /// acceleration, in their units).
+    pub limit_violation: f64,
+    /// Wall-clock time, ms.
+    pub elapsed_ms: f64,
+}
+
+/// Sequential QP refinement of `x_init` (CHOMP's result). Returns the
+/// refined variables (`K · n`) and a report; the variables are only meant to
+/// be used when the outcome is feasible.
+#[allow(clippy::too_many_arguments)]
+pub fn refine(
+    robot: &PlanRobot,
+    costs: &CostSet,
+    shape: &TrajectoryShape,
+    limits: &JointLimits,
+    obstacles: &PredictedObstacles,
+    x_init: &[f64],
+    constraints: &[Box<dyn Constraint>],
+    config: &QpConfig,
+) -> Result<(Vec<f64>, QpReport), PlanError> {
+    let start = Instant::now();
+    let kk = shape.waypoints;
+    // The QP's variables: q_0 and the first `horizon` waypoints.
+    let horizon = config
+        .max_certified
+        .max(config.min_certified)
+        .min(kk)
+        .max(1);
+    let metric = costs.metric(shape, 0.0);
+    let mut x = if limit_violation(shape, limits, x_init) > 1e-9 {
+        limit_filter(shape, limits, x_init)
+    } else {
+        x_init.to_vec()
+    };
+    let has_obstacles = !obstacles.has_no_capsules();
+    let certified = obstacles.trusted.max(config.min_certified).min(horizon);
+    let mut states = if has_obstacles {
+        waypoint_states(robot, shape.q0, &x)
+    } else {
+        Vec::new()
+    };
+    let sqp = Sqp {
+        robot,
+        costs,
+        shape,
+        limits,
+        obstacles,
+        constraints,
+        config,
+        metric,
+        horizon,
+        has_obstacles,
+        certified,
+        start,
+    };
+    let mut tally = Tally::default();
+    if config.skip_if_feasible && sqp.feasible(&states, &x) {
+        return Ok((
+            x.clone(),
+            sqp.report(QpOutcome::Feasible, 0, &tally, &states, &x),
+        ));
+    }
+    let mut grad = vec![0.0; kk * shape.dof];
+    for step in 1..=config.max_steps {
+        if let Some(outcome) = sqp.step(step, &mut x, &mut states, &mut grad, &mut tally)? {
+            return Ok((x.clone(), sqp.report(outcome, step, &tally, &states, &x)));
+        }
+    }
+    let worst = sqp.clearance_of(&states);
+    Ok((
+        x.clone(),
+        sqp.report(
+            QpOutcome::Infeasible(format!(
+                "clearance {worst:.4} m or limits still violated after {} SQP steps",
+                config.max_steps
+            )),
+            config.max_steps,
+            &tally,
+            &states,
+            &x,
+        ),
+    ))
+}
+
+/// Solver figures counted over the SQP steps.
+#[derive(Default)]
+struct Tally {
+    /// Interior-point iterations, all steps.
+    solver_iterations: u32,
+    /// Constraint rows of the last assembled step.
+    rows: usize,
+    /// Clearance rows of the last assembled step.
+    clearance_rows: usize,
+}
+
+/// What every SQP step of one refinement reads.
+struct Sqp<'a> {
+    robot: &'a PlanRobot,
+    costs: &'a CostSet,
+    shape: &'a TrajectoryShape<'a>,
+    limits: &'a JointLimits,
+    obstacles: &'a PredictedObstacles,
+    constraints: &'a [Box<dyn Constraint>],
+    config: &'a QpConfig,
+    /// The metric of the quadratic cost terms.
+    metric: BandMatrix,
+    /// Waypoints `1..=horizon` are variables.
+    horizon: usize,
+    has_obstacles: bool,
+    /// Waypoints `1..=certified` get clearance rows.
+    certified: usize,
+    start: Instant,
+}
+
+impl Sqp<'_> {
+    /// The true clearance of `states` over the certified waypoints
+    /// (infinite without obstacles).
+    fn clearance_of(&self, st: &[Vec<ProxyState>]) -> f64 {
+        if self.has_obstacles {
+            min_clearance(st, &self.robot.moving, self.obstacles, self.certified)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The report of a result `x` with proxy states `st` after `steps` steps.
+    fn report(
+        &self,
+        outcome: QpOutcome,
+        steps: usize,
+        tally: &Tally,
+        st: &[Vec<ProxyState>],
+        x: &[f64],
+    ) -> QpReport {
+        QpReport {
+            outcome,
+            steps,
+            solver_iterations: tally.solver_iterations,
+            rows: tally.rows,
+            clearance_rows: tally.clearance_rows,
+            certified: self.certified,
+            min_clearance: self.clearance_of(st),
+            limit_violation: limit_violation(self.shape, self.limits, x),
+            elapsed_ms: self.start.elapsed().as_secs_f64() * 1e3,
+        }
+    }
+
+    /// Whether `x` already satisfies the clearance and the limits.
+    fn feasible(&self, st: &[Vec<ProxyState>], x: &[f64]) -> bool {
+        self.clearance_of(st) >= self.config.d_safe - self.config.tolerance
+            && limit_violation(self.shape, self.limits, x) <= 1e-6
+    }
+
+    /// SQP step `step` around `x`: objective, rows, solve, then `x` (and
+    /// `states`) moved to the solution. Returns the outcome when the
+    /// refinement ends here (feasible, or a failure), `None` to go on.
+    fn step(
+        &self,
+        step: usize,
+        x: &mut [f64],
+        states: &mut Vec<Vec<ProxyState>>,
+        grad: &mut [f64],
+        tally: &mut Tally,
+    ) -> Result<Option<QpOutcome>, PlanError> {
+        let (config, shape) = (self.config, self.shape);
+        let n = shape.dof;
+        let horizon = self.horizon;
+        let nv = (horizon + 1) * n;
+        let objective = objective::objective(
+            self.costs,
+            &self.metric,
+            shape,
+            x,
+            states,
+            grad,
+            horizon,
+            config,
+        );
+        let ctx = QpContext {
+            shape,
+            x_lin: x,
+            states,
+            limits: self.limits,
+            obstacles: self.obstacles,
+            moving: &self.robot.moving,
+            config,
+            certified: self.certified,
+            horizon,
+        };
+        let b = constraints::build_rows(&ctx, self.constraints, nv, self.has_obstacles);
+        if b.box_is_empty() {
+            return Ok(Some(QpOutcome::Infeasible(
+                "the position limits and the trust region do not intersect".into(),
+            )));
+        }
+        let rows = solve::assemble(&b);
+        tally.rows = rows.count;
+        tally.clearance_rows = b.clearance_rows;
+        let solution = solve::solve(objective, rows, b.vars, config, step)?;
+        tally.solver_iterations += solution.iterations;
+        match solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            other => {
+                return Ok(Some(QpOutcome::Infeasible(format!(
+                    "Clarabel status {other:?} at SQP step {step}"
+                ))));
+            }
+        }
+        let z = &solution.x;
+        if z.iter().any(|v| !v.is_finite()) {
+            return Ok(Some(QpOutcome::Infeasible(format!(
+                "non-finite QP solution at SQP step {step}"
+            ))));
+        }
+        x[..horizon * n].copy_from_slice(&z[n..nv]);
+        for q in x.chunks_mut(n) {
+            self.limits.clamp(q);
+        }
+        if self.has_obstacles {
+            *states = waypoint_states(self.robot, shape.q0, x);
+        }
+        if self.clearance_of(states) >= config.d_safe - config.tolerance
+            && limit_violation(shape, self.limits, x) <= 1e-5
+        {
+            return Ok(Some(QpOutcome::Feasible));
+        }
+        Ok(None)
+    }
+}
