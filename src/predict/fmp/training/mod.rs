@@ -23,7 +23,6 @@ mod validation;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use burn::prelude::*;
 use serde::Serialize;
 
 use super::config::NetConfig;
