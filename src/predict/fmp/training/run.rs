@@ -142,15 +142,15 @@ impl StepLoop<'_> {
             }
             net = self.step(net, optim, state, tally)?;
             let at_end = state.step == config.steps;
-            if (state.step % config.val_every.max(1) == 0 || at_end)
+            if (state.step.is_multiple_of(config.val_every.max(1)) || at_end)
                 && !self.data.val_refs.is_empty()
             {
                 self.validate_and_keep(&net, state, meta, tally)?;
-            } else if self.progress.log && state.step % 20 == 0 {
+            } else if self.progress.log && state.step.is_multiple_of(20) {
                 let ema = tally.ema;
                 eprintln!("step {} loss {ema:.4}", state.step);
             }
-            if state.step % config.checkpoint_every.max(1) == 0 {
+            if state.step.is_multiple_of(config.checkpoint_every.max(1)) {
                 save_checkpoint(self.ckpt, &net, optim, state)?;
             }
         }
