@@ -10,8 +10,8 @@ use rapier3d::geometry::{ColliderBuilder, ColliderHandle, InteractionGroups, Sha
 use rapier3d::pipeline::PhysicsWorld;
 
 use super::{Owner, World};
-use crate::robot::pose::to_pose;
 use crate::motion::body::{Capsule, SEGMENTS};
+use crate::robot::pose::to_pose;
 use crate::sim::human::HumanReplay;
 
 /// One human's bodies, colliders and current capsules.
