@@ -95,7 +95,8 @@ fn task_goals(
                 let (q, miss) = reach(model, kin, Point3::from(*p), &seed);
                 if miss > 0.01 {
                     return Err(task_error(format!(
-                        "task.goals[{i}]: position {p:?} is out of reach (closest {miss:.3} m away)"
+                        "task.goals[{i}]: position {p:?} is out of reach of the arm at robot.base = {:?} (closest {miss:.3} m away)",
+                        spec.robot.base
                     )));
                 }
                 seed = q.clone();

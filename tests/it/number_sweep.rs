@@ -262,17 +262,10 @@ mod binary {
         Failed(String),
     }
 
-    /// Numbers whose in-range values can still be refused when the episode
-    /// is built, by the key they make wrong: a base moved away puts the
-    /// task's goals out of reach.
-    const REFUSED_AS: [(&str, &str); 1] = [("base", "task.goals")];
-
-    /// Whether a refusal names the swept key (or the key it makes wrong).
+    /// Whether a refusal names the swept key (a base moved out of reach of
+    /// the goals is refused naming `task.goals[i]` and `robot.base`).
     fn names_key(stderr: &str, key: &str) -> bool {
         stderr.contains(key)
-            || REFUSED_AS
-                .iter()
-                .any(|&(k, other)| k == key && stderr.contains(other))
     }
 
     /// Address-space cap of a case, bytes.
