@@ -97,7 +97,15 @@ fn save_json(path: Option<&Path>, value: &impl Serialize) -> Result<()> {
 pub fn flag_hint(error: &anyhow::Error) -> Option<&'static str> {
     use safehri::motion::MotionError;
     use safehri::predict::eval::EvalError;
+    use safehri::predict::fmp::training::TrainError;
     error.chain().find_map(|cause| {
+        match cause.downcast_ref::<TrainError>() {
+            Some(TrainError::Diverged { .. }) => {
+                return Some("try a lower --lr or a higher --grad-clip");
+            }
+            Some(TrainError::Config(m)) if m.starts_with("batch") => return Some("set --batch N"),
+            _ => {}
+        }
         let motion = cause.downcast_ref::<MotionError>().or_else(|| {
             match cause.downcast_ref::<EvalError>() {
                 Some(EvalError::Motion(m)) => Some(m),

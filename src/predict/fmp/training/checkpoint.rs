@@ -80,7 +80,7 @@ pub(super) fn resume(
         })?;
     if state.net != *net_cfg {
         return Err(TrainError::Config(format!(
-            "{}: the checkpoint was trained with a different model configuration ({:?}); resume with the same flags",
+            "{}: the checkpoint was trained with a different model configuration ({:?}); resume with the same model configuration",
             state_path.display(),
             state.net
         )));

@@ -153,7 +153,7 @@ pub enum TrainError {
     Config(String),
     /// The loss became NaN or infinite.
     #[error(
-        "training diverged at step {step}: the loss is {loss}; lower --lr or raise --grad-clip"
+        "training diverged at step {step}: the loss is {loss}; lower the learning rate (lr) or raise the gradient clip (grad_clip)"
     )]
     Diverged {
         /// Step.
@@ -225,7 +225,7 @@ fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
         .validate()
         .map_err(|e| TrainError::Config(format!("model: {e}")))?;
     if config.batch == 0 {
-        return Err(TrainError::Config("--batch must be at least 1".into()));
+        return Err(TrainError::Config("batch must be at least 1".into()));
     }
     Ok(())
 }

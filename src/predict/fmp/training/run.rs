@@ -134,7 +134,7 @@ impl StepLoop<'_> {
             {
                 if config.progress {
                     eprintln!(
-                        "stopping at step {}: --max-minutes {} reached",
+                        "stopping at step {}: the time budget (max_minutes = {}) is reached",
                         state.step, config.max_minutes
                     );
                 }
