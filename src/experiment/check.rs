@@ -12,6 +12,10 @@ use super::report::Report;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tolerances {
+    /// Unsafe-contact rate (ISO/TS 15066 PFL violations) may rise by this
+    /// much (absolute).
+    #[serde(default)]
+    pub unsafe_contact_rate: f64,
     /// Collision rate may rise by this much (absolute).
     pub collision_rate: f64,
     /// Minimum clearance may fall by this much, metres.
@@ -23,6 +27,7 @@ pub struct Tolerances {
 impl Default for Tolerances {
     fn default() -> Self {
         Tolerances {
+            unsafe_contact_rate: 0.0,
             collision_rate: 0.0,
             min_clearance_m: 0.02,
             task_time_s: 1.0,
@@ -36,6 +41,9 @@ impl Default for Tolerances {
 pub struct BaselineFigures {
     /// Episodes in the baseline run.
     pub episodes: usize,
+    /// Unsafe-contact rate (absent in baselines older than the PFL classes).
+    #[serde(default)]
+    pub unsafe_contact_rate: Option<f64>,
     /// Collision rate.
     pub collision_rate: f64,
     /// Minimum clearance, metres.
@@ -86,6 +94,7 @@ impl Baseline {
                         k.clone(),
                         BaselineFigures {
                             episodes: v.episodes,
+                            unsafe_contact_rate: Some(v.unsafe_contact_rate),
                             collision_rate: v.collision_rate,
                             min_clearance_m: v.min_clearance_m,
                             task_time_s: v.task_time_s,
@@ -134,6 +143,15 @@ impl Baseline {
                 cur.episodes == base.episodes,
                 "must be equal".into(),
             );
+            if let Some(base_unsafe) = base.unsafe_contact_rate {
+                push(
+                    "unsafe_contact_rate",
+                    base_unsafe,
+                    cur.unsafe_contact_rate,
+                    cur.unsafe_contact_rate <= base_unsafe + t.unsafe_contact_rate + 1e-12,
+                    format!("may rise by {}", t.unsafe_contact_rate),
+                );
+            }
             push(
                 "collision_rate",
                 base.collision_rate,

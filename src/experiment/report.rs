@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::stats::{McNemar, RateInterval, mcnemar_exact, wilson_interval};
 use crate::scenario::Condition;
 use crate::scenario::EpisodeMetrics;
+use crate::scenario::metrics::ClassCounts;
 
 /// Aggregate of one condition's episodes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -23,6 +24,33 @@ pub struct ConditionSummary {
     pub collision_rate: f64,
     /// Wilson 95% interval of the collision rate.
     pub collision_rate_ci95: RateInterval,
+    /// Episodes with at least one ISO/TS 15066 `pfl_violation`.
+    #[serde(default)]
+    pub unsafe_contacts: usize,
+    /// `unsafe_contacts / episodes`.
+    #[serde(default)]
+    pub unsafe_contact_rate: f64,
+    /// Wilson 95% interval of the unsafe-contact rate.
+    #[serde(default)]
+    pub unsafe_contact_rate_ci95: RateInterval,
+    /// McNemar's exact test of unsafe contacts against `none`.
+    #[serde(default)]
+    pub unsafe_vs_none: Option<McNemar>,
+    /// Episodes with a contact made by a moving robot, over episodes.
+    #[serde(default)]
+    pub robot_moving_contact_rate: f64,
+    /// Contact events per class, all episodes.
+    #[serde(default)]
+    pub contacts_by_class: ClassCounts,
+    /// Contact events per body region and class, all episodes.
+    #[serde(default)]
+    pub contacts_by_region: BTreeMap<String, ClassCounts>,
+    /// Largest ratio of relative to permissible contact speed.
+    #[serde(default)]
+    pub worst_speed_ratio: f64,
+    /// Mean fraction of the robot's moving time in SSM violation.
+    #[serde(default)]
+    pub ssm_violation_fraction: f64,
     /// Smallest clearance over all episodes, metres.
     pub min_clearance_m: f64,
     /// Median over episodes of each episode's minimum clearance, metres.
@@ -136,7 +164,7 @@ fn median(v: &[f64]) -> f64 {
 
 fn summarise(
     episodes: &[&EpisodeMetrics],
-    none: &BTreeMap<(String, u64), bool>,
+    none: &BTreeMap<(String, u64), (bool, bool)>,
 ) -> ConditionSummary {
     let n = episodes.len();
     let mean = |f: &dyn Fn(&EpisodeMetrics) -> f64| {
@@ -155,14 +183,46 @@ fn summarise(
         .iter()
         .filter_map(|e| {
             none.get(&(e.scenario.clone(), e.seed))
-                .map(|&n| (n, e.collision))
+                .map(|&(n, _)| (n, e.collision))
         })
         .collect();
+    let unsafe_pairs: Vec<(bool, bool)> = episodes
+        .iter()
+        .filter_map(|e| {
+            none.get(&(e.scenario.clone(), e.seed))
+                .map(|&(_, n)| (n, e.unsafe_contact))
+        })
+        .collect();
+    let unsafe_contacts = episodes.iter().filter(|e| e.unsafe_contact).count();
+    let mut by_class = ClassCounts::default();
+    let mut by_region: BTreeMap<String, ClassCounts> = BTreeMap::new();
+    for c in episodes.iter().flat_map(|e| &e.contacts) {
+        by_class.add(c.class);
+        by_region
+            .entry(c.body_region.as_str().to_string())
+            .or_default()
+            .add(c.class);
+    }
     ConditionSummary {
         episodes: n,
         collisions,
         collision_rate: collisions as f64 / n.max(1) as f64,
         collision_rate_ci95: wilson_interval(collisions as u64, n as u64, 0.95),
+        unsafe_contacts,
+        unsafe_contact_rate: unsafe_contacts as f64 / n.max(1) as f64,
+        unsafe_contact_rate_ci95: wilson_interval(unsafe_contacts as u64, n as u64, 0.95),
+        unsafe_vs_none: if is_none || unsafe_pairs.is_empty() {
+            None
+        } else {
+            Some(mcnemar_exact(unsafe_pairs))
+        },
+        robot_moving_contact_rate: episodes.iter().filter(|e| e.robot_moving_contact).count()
+            as f64
+            / n.max(1) as f64,
+        contacts_by_class: by_class,
+        contacts_by_region: by_region,
+        worst_speed_ratio: max(&|e| e.worst_speed_ratio).max(0.0),
+        ssm_violation_fraction: mean(&|e| e.ssm_violation_fraction),
         min_clearance_m: clearances.iter().copied().fold(f64::INFINITY, f64::min),
         median_min_clearance_m: median(&clearances),
         task_time_s: mean(&|e| e.task_time_s),
@@ -187,10 +247,15 @@ fn summarise(
 }
 
 fn group(episodes: &[&EpisodeMetrics]) -> ConditionMap {
-    let none: BTreeMap<(String, u64), bool> = episodes
+    let none: BTreeMap<(String, u64), (bool, bool)> = episodes
         .iter()
         .filter(|e| e.condition == "none")
-        .map(|e| ((e.scenario.clone(), e.seed), e.collision))
+        .map(|e| {
+            (
+                (e.scenario.clone(), e.seed),
+                (e.collision, e.unsafe_contact),
+            )
+        })
         .collect();
     let mut labels: Vec<&str> = episodes.iter().map(|e| e.condition.as_str()).collect();
     labels.sort_by_key(|l| condition_order(l));
@@ -242,8 +307,11 @@ impl Report {
         }
         let _ = writeln!(
             s,
-            "\nCollision rate: episodes with any robot-human contact, Wilson 95% interval. \
-             McNemar p: exact two-sided test of collisions against `none` on the same scenarios and seeds."
+            "\nUnsafe contact rate: episodes with an ISO/TS 15066 PFL violation (the robot's contact point \
+             moving at 0.01 m/s or more and approaching faster than the body region's permissible transient \
+             speed). Contact rate: episodes with any robot-human contact (a person touching a still arm \
+             included). Wilson 95% intervals; McNemar p: exact two-sided test against `none` on the same \
+             scenarios and seeds. SSM violation: time the robot moved with the separation below S_p."
         );
         s
     }
@@ -293,24 +361,32 @@ impl Report {
 /// A markdown table of conditions.
 pub fn table(map: &ConditionMap) -> String {
     let mut s = String::from(
-        "| condition | episodes | collision rate [95% CI] | McNemar p vs none | min clearance (m) | median min clearance (m) | task time (s) | SSM violation (s) | UMD rejections | planning ms (p99) |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+        "| condition | episodes | unsafe contact rate [95% CI] | McNemar p vs none | contact rate [95% CI] | McNemar p vs none | contacts still / ok / unsafe | min clearance (m) | median min clearance (m) | task time (s) | SSM violation (s, % of moving) | UMD rejections | planning ms (p99) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
+    let p = |m: Option<McNemar>| m.map_or("-".to_string(), |m| format!("{:.3}", m.p_value));
     for (c, v) in &map.0 {
-        let p = v
-            .vs_none
-            .map_or("-".to_string(), |m| format!("{:.3}", m.p_value));
+        let k = &v.contacts_by_class;
         let _ = writeln!(
             s,
-            "| {c} | {} | {:.2} [{:.2}, {:.2}] | {p} | {:.3} | {:.3} | {:.2} | {:.2} | {} | {:.1} ({:.1}) |",
+            "| {c} | {} | {:.2} [{:.2}, {:.2}] | {} | {:.2} [{:.2}, {:.2}] | {} | {} / {} / {} | {:.3} | {:.3} | {:.2} | {:.2} ({:.0}%) | {} | {:.1} ({:.1}) |",
             v.episodes,
+            v.unsafe_contact_rate,
+            v.unsafe_contact_rate_ci95.lower,
+            v.unsafe_contact_rate_ci95.upper,
+            p(v.unsafe_vs_none),
             v.collision_rate,
             v.collision_rate_ci95.lower,
             v.collision_rate_ci95.upper,
+            p(v.vs_none),
+            k.robot_still,
+            k.pfl_ok,
+            k.pfl_violation,
             v.min_clearance_m,
             v.median_min_clearance_m,
             v.task_time_s,
             v.ssm_violation_s,
+            100.0 * v.ssm_violation_fraction,
             v.umd_rejections,
             v.planning_ms,
             v.planning_p99_ms

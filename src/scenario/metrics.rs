@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::sim::pfl::{BodyRegion, ContactClass};
+
 /// Mean and 99th percentile of a latency series, milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Latency {
@@ -26,6 +28,60 @@ impl Latency {
             p99_ms: s[rank - 1],
         }
     }
+}
+
+/// Contact events per ISO/TS 15066 class.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClassCounts {
+    /// The person touched a still robot.
+    pub robot_still: usize,
+    /// A moving robot, below the permissible speed.
+    pub pfl_ok: usize,
+    /// A moving robot, above the permissible speed.
+    pub pfl_violation: usize,
+}
+
+impl ClassCounts {
+    /// Counts one event of `class`.
+    pub fn add(&mut self, class: ContactClass) {
+        match class {
+            ContactClass::RobotStill => self.robot_still += 1,
+            ContactClass::PflOk => self.pfl_ok += 1,
+            ContactClass::PflViolation => self.pfl_violation += 1,
+        }
+    }
+
+    /// Adds another count.
+    pub fn merge(&mut self, other: &ClassCounts) {
+        self.robot_still += other.robot_still;
+        self.pfl_ok += other.pfl_ok;
+        self.pfl_violation += other.pfl_violation;
+    }
+}
+
+/// One robot–human contact event of an episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactRecord {
+    /// First tick in contact, s.
+    pub start_s: f64,
+    /// First tick out of contact (or the last tick), s.
+    pub end_s: f64,
+    /// The arm link.
+    pub robot_link: String,
+    /// The person's segment.
+    pub human_segment: String,
+    /// Its ISO/TS 15066 body region.
+    pub body_region: BodyRegion,
+    /// The worst class over the event.
+    pub class: ContactClass,
+    /// Largest speed of the robot's contact point, m/s.
+    pub robot_speed_mps: f64,
+    /// Largest relative approach speed along the contact normal, m/s.
+    pub relative_speed_mps: f64,
+    /// The permissible transient contact speed of the region, m/s.
+    pub permissible_speed_mps: Option<f64>,
+    /// Deepest penetration, m.
+    pub max_depth_m: f64,
 }
 
 /// The metrics of one episode (one scenario, condition and seed).
@@ -53,8 +109,33 @@ pub struct EpisodeMetrics {
     /// Contact events between non-neighbouring arm links.
     #[serde(default)]
     pub self_contacts: usize,
-    /// Time in ISO/TS 15066 speed-and-separation violation, seconds.
+    /// Time in ISO/TS 15066 speed-and-separation violation, seconds: the
+    /// robot moving (its point nearest the person at
+    /// [`crate::sim::pfl::STILL_SPEED`] or faster) with the separation
+    /// below S_p.
     pub ssm_violation_s: f64,
+    /// Time the robot was moving (same rule), seconds.
+    #[serde(default)]
+    pub robot_moving_s: f64,
+    /// `ssm_violation_s / robot_moving_s` (0 when it never moved).
+    #[serde(default)]
+    pub ssm_violation_fraction: f64,
+    /// Every robot–human contact event, with its ISO/TS 15066 class.
+    #[serde(default)]
+    pub contacts: Vec<ContactRecord>,
+    /// Whether any contact was a `pfl_violation`.
+    #[serde(default)]
+    pub unsafe_contact: bool,
+    /// Whether any contact was made by a moving robot (not `robot_still`).
+    #[serde(default)]
+    pub robot_moving_contact: bool,
+    /// Contact events per class.
+    #[serde(default)]
+    pub contacts_by_class: ClassCounts,
+    /// The largest ratio of relative to permissible speed over the contacts
+    /// made by a moving robot (0 without any).
+    #[serde(default)]
+    pub worst_speed_ratio: f64,
     /// Goals reached.
     pub goals_reached: usize,
     /// Goals the task asked for.

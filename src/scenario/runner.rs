@@ -148,6 +148,8 @@ impl<'a> EpisodeLoop<'a> {
             .parse()
             .or_run_error(Source::Condition, name)?;
         let arm = load_arm(spec)?;
+        // PFL classes need the arm's effective mass: refuse a massless URDF.
+        crate::sim::pfl::effective_mass(&arm.model, 0.0).or_run_error(Source::Robot, name)?;
         let environment = load_environment(spec)?;
         let people = load_people(spec, episode.seed, ctx.data.as_deref())?;
         let world = build_world(spec, &arm, people, environment)?;

@@ -2,8 +2,9 @@
 
 use nalgebra::Vector3;
 
-use super::metrics::{EpisodeMetrics, Latency};
+use super::metrics::{ClassCounts, ContactRecord, EpisodeMetrics, Latency};
 use super::task::TaskTracker;
+use crate::sim::pfl::ContactClass;
 use crate::sim::{ContactKind, MonitorSummary};
 
 /// What an episode counts while it runs: replans and their outcomes, the
@@ -108,6 +109,24 @@ impl EpisodeTally {
             .filter(|e| e.kind == ContactKind::RobotHuman)
             .collect();
         let count = |kind: ContactKind| summary.events.iter().filter(|e| e.kind == kind).count();
+        let contacts = contact_records(summary);
+        let mut by_class = ClassCounts::default();
+        for c in &contacts {
+            by_class.add(c.class);
+        }
+        let moving: Vec<&ContactRecord> = contacts
+            .iter()
+            .filter(|c| c.class != ContactClass::RobotStill)
+            .collect();
+        let worst_speed_ratio = moving
+            .iter()
+            .map(|c| match c.permissible_speed_mps {
+                Some(p) => c.relative_speed_mps / p,
+                None => f64::INFINITY,
+            })
+            .fold(0.0, f64::max);
+        let robot_moving_s = summary.robot_moving_ticks as f64 / end.physics_hz as f64;
+        let ssm_violation_s = summary.ssm_violation_ticks as f64 / end.physics_hz as f64;
         EpisodeMetrics {
             scenario: end.scenario.to_string(),
             condition: end.label.to_string(),
@@ -123,7 +142,18 @@ impl EpisodeTally {
             },
             environment_contacts: count(ContactKind::Environment),
             self_contacts: count(ContactKind::SelfContact),
-            ssm_violation_s: summary.ssm_violation_ticks as f64 / end.physics_hz as f64,
+            ssm_violation_s,
+            robot_moving_s,
+            ssm_violation_fraction: if robot_moving_s > 0.0 {
+                ssm_violation_s / robot_moving_s
+            } else {
+                0.0
+            },
+            unsafe_contact: by_class.pfl_violation > 0,
+            robot_moving_contact: !moving.is_empty(),
+            contacts_by_class: by_class,
+            worst_speed_ratio,
+            contacts,
             goals_reached: end.task.reached(),
             goals_required: end.task.required(),
             task_time_s: end.task.done_at().unwrap_or(end.duration_s),
@@ -141,4 +171,27 @@ impl EpisodeTally {
             duration_s: end.duration_s,
         }
     }
+}
+
+/// The robot–human events of a monitor summary as episode records.
+fn contact_records(summary: &MonitorSummary) -> Vec<ContactRecord> {
+    summary
+        .events
+        .iter()
+        .filter_map(|e| {
+            let p = e.pfl.as_ref()?;
+            Some(ContactRecord {
+                start_s: e.start,
+                end_s: e.end,
+                robot_link: e.a.clone(),
+                human_segment: p.human_segment.clone(),
+                body_region: p.body_region,
+                class: p.class,
+                robot_speed_mps: p.robot_speed_mps,
+                relative_speed_mps: p.relative_speed_mps,
+                permissible_speed_mps: p.permissible_speed_mps,
+                max_depth_m: e.max_depth,
+            })
+        })
+        .collect()
 }

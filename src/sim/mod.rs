@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod human;
 pub mod monitor;
+pub mod pfl;
 pub mod ssm;
 pub mod world;
 

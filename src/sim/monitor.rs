@@ -18,6 +18,7 @@ use rapier3d::parry::query;
 use rapier3d::parry::shape::Capsule as ParryCapsule;
 use serde::Serialize;
 
+use super::pfl::{BodyRegion, ContactClass, STILL_SPEED, effective_mass};
 use super::ssm::{SsmParams, SsmState};
 use super::world::World;
 use crate::motion::body::SEGMENTS;
@@ -56,6 +57,30 @@ pub struct ContactSample {
     pub b: String,
     /// Penetration depth, m (≥ 0).
     pub depth: f64,
+    /// Robot–human only: the robot contact point's speed, m/s.
+    pub robot_speed: f64,
+    /// Robot–human only: the relative approach speed along the contact
+    /// normal (robot toward person), m/s.
+    pub relative_speed: f64,
+}
+
+/// What ISO/TS 15066 PFL says of one robot–human contact event.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PflRecord {
+    /// The person's segment (`left_hand`, ...).
+    pub human_segment: String,
+    /// Its ISO/TS 15066 body region.
+    pub body_region: BodyRegion,
+    /// The worst class over the event's ticks.
+    pub class: ContactClass,
+    /// Largest speed of the robot's contact point, m/s.
+    pub robot_speed_mps: f64,
+    /// Largest relative approach speed along the contact normal, m/s.
+    pub relative_speed_mps: f64,
+    /// The region's permissible transient contact speed for this robot,
+    /// m/s (`None`: the URDF gives no masses, so any moving contact counts
+    /// as a violation).
+    pub permissible_speed_mps: Option<f64>,
 }
 
 /// A contact from its first to its last tick.
@@ -78,6 +103,8 @@ pub struct ContactEvent {
     pub max_depth: f64,
     /// Whether the contact was still going on at the last tick.
     pub open: bool,
+    /// Robot–human events: speeds, body region and class.
+    pub pfl: Option<PflRecord>,
 }
 
 /// The closest robot–human pair.
@@ -108,6 +135,8 @@ pub struct TickMetrics {
     pub closest: Option<ClosestPair>,
     /// Robot speed toward the human at the closest pair, m/s (≥ 0).
     pub speed_toward_human: f64,
+    /// Speed of the robot's point of the closest pair, m/s.
+    pub robot_speed: f64,
     /// Human speed used for S_p, m/s.
     pub human_speed: f64,
     /// ISO/TS 15066 SSM state.
@@ -127,8 +156,14 @@ pub struct MonitorSummary {
     pub min_clearance_time: f64,
     /// Closest pair at that time.
     pub min_clearance_pair: Option<ClosestPair>,
-    /// Ticks with an SSM violation.
+    /// Ticks with an SSM violation: the robot moving (its point of the
+    /// closest pair at [`STILL_SPEED`] or faster) and the separation below
+    /// S_p.
     pub ssm_violation_ticks: u64,
+    /// Ticks with the robot moving (same rule).
+    pub robot_moving_ticks: u64,
+    /// The robot's effective mass m_R for PFL, kg (`None` without masses).
+    pub robot_effective_mass_kg: Option<f64>,
     /// Robot–human contact events.
     pub robot_human_contacts: usize,
     /// Self-contact events.
@@ -156,6 +191,8 @@ pub struct Monitor {
     min_time: f64,
     min_pair: Option<ClosestPair>,
     violations: u64,
+    moving_ticks: u64,
+    robot_mass: Option<f64>,
     last: Option<TickMetrics>,
 }
 
@@ -227,6 +264,8 @@ impl Monitor {
             min_time: 0.0,
             min_pair: None,
             violations: 0,
+            moving_ticks: 0,
+            robot_mass: effective_mass(model, 0.0).ok(),
             last: None,
         }
     }
@@ -253,8 +292,13 @@ impl Monitor {
         let merged = merge_samples(contacts);
         let time = world.time();
         self.update_events(&merged, time);
-        let (closest, v_r, v_h) = self.closest_pair(world, best_pair, time);
-        let ssm = SsmState::evaluate(&self.params, best, v_r, v_h);
+        let (closest, v_r, v_h, robot_speed) = self.closest_pair(world, best_pair, time);
+        let mut ssm = SsmState::evaluate(&self.params, best, v_r, v_h);
+        // ISO/TS 15066 asks a robot to be stopped within S_p, not the
+        // person to stay away: a still robot does not violate SSM.
+        let moving = robot_speed >= STILL_SPEED;
+        ssm.violated &= moving;
+        self.moving_ticks += u64::from(moving);
         if ssm.violated {
             self.violations += 1;
         }
@@ -270,6 +314,7 @@ impl Monitor {
             clearance: best,
             closest,
             speed_toward_human: v_r,
+            robot_speed,
             human_speed: v_h,
             ssm,
             contacts: merged,
@@ -302,6 +347,8 @@ impl Monitor {
                     a: model.links[cols[i].link].name.clone(),
                     b: model.links[cols[j].link].name.clone(),
                     depth: -(c.dist as f64),
+                    robot_speed: 0.0,
+                    relative_speed: 0.0,
                 });
             }
         }
@@ -314,7 +361,7 @@ impl Monitor {
         world: &World,
         best_pair: Option<BestPair>,
         time: f64,
-    ) -> (Option<ClosestPair>, f64, f64) {
+    ) -> (Option<ClosestPair>, f64, f64, f64) {
         let model = world.model();
         let cols = world.arm_colliders();
         // Closest pair, speeds, SSM.
@@ -340,9 +387,10 @@ impl Monitor {
                     }),
                     v_r,
                     v_h,
+                    v.norm(),
                 )
             }
-            None => (None, 0.0, self.params.human_speed),
+            None => (None, 0.0, self.params.human_speed, 0.0),
         }
     }
 
@@ -354,6 +402,11 @@ impl Monitor {
                 Some(&i) => {
                     let e = &mut self.events[i];
                     e.max_depth = e.max_depth.max(s.depth);
+                    if let Some(p) = e.pfl.as_mut() {
+                        p.robot_speed_mps = p.robot_speed_mps.max(s.robot_speed);
+                        p.relative_speed_mps = p.relative_speed_mps.max(s.relative_speed);
+                        p.class = p.class.max(tick_class(s, p.permissible_speed_mps));
+                    }
                     e.end = time;
                     e.duration = e.end - e.start;
                 }
@@ -367,6 +420,7 @@ impl Monitor {
                         duration: 0.0,
                         max_depth: s.depth,
                         open: true,
+                        pfl: self.pfl_record(s),
                     });
                     let i = self.events.len() - 1;
                     self.open.insert(key.clone(), i);
@@ -390,6 +444,24 @@ impl Monitor {
                 self.ended.push(i);
             }
         }
+    }
+
+    /// The PFL record a new robot–human event starts with.
+    fn pfl_record(&self, s: &ContactSample) -> Option<PflRecord> {
+        if s.kind != ContactKind::RobotHuman {
+            return None;
+        }
+        let segment = s.b.split_once('/').map_or(s.b.as_str(), |(_, seg)| seg);
+        let region = BodyRegion::of_segment(segment)?;
+        let permissible = self.robot_mass.map(|m| region.permissible_speed(m));
+        Some(PflRecord {
+            human_segment: segment.to_string(),
+            body_region: region,
+            class: tick_class(s, permissible),
+            robot_speed_mps: s.robot_speed,
+            relative_speed_mps: s.relative_speed,
+            permissible_speed_mps: permissible,
+        })
     }
 
     /// The metrics of the last observed tick.
@@ -421,6 +493,8 @@ impl Monitor {
             min_clearance_time: self.min_time,
             min_clearance_pair: self.min_pair.clone(),
             ssm_violation_ticks: self.violations,
+            robot_moving_ticks: self.moving_ticks,
+            robot_effective_mass_kg: self.robot_mass,
             robot_human_contacts: count(ContactKind::RobotHuman),
             self_contacts: count(ContactKind::SelfContact),
             environment_contacts: count(ContactKind::Environment),
@@ -456,6 +530,41 @@ fn segment_speed(vel: &[Vector3<f64>; 17], si: usize) -> f64 {
         SegmentEnds::Bone(i, j) => vel[i].norm().max(vel[j].norm()),
         SegmentEnds::Hand { wrist, .. } => vel[wrist].norm(),
         SegmentEnds::Foot { ankle, .. } => vel[ankle].norm(),
+    }
+}
+
+/// The class of one tick of a robot–human contact; without a permissible
+/// speed (no masses) a moving robot is taken as unsafe.
+fn tick_class(s: &ContactSample, permissible: Option<f64>) -> ContactClass {
+    ContactClass::of_tick(
+        s.robot_speed,
+        s.relative_speed,
+        permissible.unwrap_or(f64::NEG_INFINITY),
+    )
+}
+
+/// Velocity of segment `si` at its point `p` (interpolated between the
+/// bone's joints; the wrist or ankle for a hand or foot).
+fn segment_velocity(
+    vel: &[Vector3<f64>; 17],
+    si: usize,
+    cap: &crate::motion::body::Capsule,
+    p: &Point3<f64>,
+) -> Vector3<f64> {
+    use crate::motion::body::SegmentEnds;
+    match SEGMENTS[si].ends {
+        SegmentEnds::Bone(i, j) => {
+            let ab = cap.b - cap.a;
+            let l2 = ab.norm_squared();
+            let t = if l2 > 0.0 {
+                ((p - cap.a).dot(&ab) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            vel[i] * (1.0 - t) + vel[j] * t
+        }
+        SegmentEnds::Hand { wrist, .. } => vel[wrist],
+        SegmentEnds::Foot { ankle, .. } => vel[ankle],
     }
 }
 
@@ -518,11 +627,17 @@ fn robot_human(
             if let Some(c) = exact(world, cols[ci].handle, &caps[si], best) {
                 let d = c.dist as f64;
                 if d <= 0.0 {
+                    let (pr, ph) = (Point3::from(v3(c.point1)), Point3::from(v3(c.point2)));
+                    let v_r = world.arm_point_velocity(cols[ci].link, &pr);
+                    let vel = world.human_replay(h).velocity_at(world.time());
+                    let v_h = segment_velocity(&vel, si, &caps[si], &ph);
                     contacts.push(ContactSample {
                         kind: ContactKind::RobotHuman,
                         a: model.links[cols[ci].link].name.clone(),
                         b: format!("human{h}/{}", SEGMENTS[si].name),
                         depth: -d,
+                        robot_speed: v_r.norm(),
+                        relative_speed: (v_r - v_h).dot(&v3(c.normal1)),
                     });
                 }
                 if d < best {
@@ -565,6 +680,8 @@ fn environment_contacts(world: &World, spheres: &[ArmSphere], contacts: &mut Vec
                         a: model.links[cols[ci].link].name.clone(),
                         b: format!("{}/{}", obj.model.name, obj.model.links[ec.link].name),
                         depth: -(k.dist as f64),
+                        robot_speed: 0.0,
+                        relative_speed: 0.0,
                     });
                 }
             }
@@ -581,6 +698,8 @@ fn merge_samples(contacts: Vec<ContactSample>) -> Vec<ContactSample> {
             .find(|m| m.kind == c.kind && m.a == c.a && m.b == c.b)
         {
             m.depth = m.depth.max(c.depth);
+            m.robot_speed = m.robot_speed.max(c.robot_speed);
+            m.relative_speed = m.relative_speed.max(c.relative_speed);
         } else {
             merged.push(c);
         }

@@ -4,6 +4,7 @@
 
 mod common;
 mod conditions;
+mod contacts;
 mod eval_cli;
 mod eval_reference;
 mod experiment;

@@ -19,11 +19,11 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn fixture(name: &str) -> PathBuf {
+pub(crate) fn fixture(name: &str) -> PathBuf {
     root().join("tests/fixtures/urdf").join(name)
 }
 
-fn load(path: PathBuf) -> RobotModel {
+pub(crate) fn load(path: PathBuf) -> RobotModel {
     load_urdf(
         &path,
         &LoadOptions {
@@ -34,7 +34,7 @@ fn load(path: PathBuf) -> RobotModel {
     .unwrap()
 }
 
-fn standing(seconds: f64) -> Motion {
+pub(crate) fn standing(seconds: f64) -> Motion {
     SynthScript {
         start: [0.0, 0.0],
         heading_deg: 0.0,
@@ -305,10 +305,16 @@ fn the_monitor_flags_ssm_violations_near_the_human() {
     let (mut world, path) = swing_world(-30f64.to_radians(), 2.0, false);
     let mut monitor = Monitor::new(&world, SsmParams::default());
     let summary = run_replay(&mut world, &mut monitor, &path, 2.5, None).unwrap();
-    // Clearance ~0.08 m is far below S_p >= 0.7 m.
+    // Clearance ~0.08 m is far below S_p >= 0.7 m: a violation while the
+    // arm moves...
     assert!(summary.ssm_violation_ticks > 0);
+    assert!(summary.ssm_violation_ticks <= summary.robot_moving_ticks);
+    // ...and none once it holds still (ISO/TS 15066 asks the robot to be
+    // stopped within S_p), though the margin is still negative.
+    assert!(summary.robot_moving_ticks < summary.ticks);
     let last = monitor.last().unwrap();
-    assert!(last.ssm.violated && last.ssm.margin < 0.0);
+    assert!(!last.ssm.violated && last.ssm.margin < 0.0);
+    assert!(last.robot_speed < 1e-6);
     // Holding still: no speed toward the human.
     assert!(
         last.speed_toward_human < 1e-6,
