@@ -50,7 +50,7 @@ impl EpisodeRunner for StandIn {
             robot_moving_s: 10.0,
             ssm_violation_fraction: 0.05,
             contacts: Vec::new(),
-            unsafe_contact: collision && e.seed % 2 == 0,
+            unsafe_contact: collision && e.seed.is_multiple_of(2),
             robot_moving_contact: collision,
             contacts_by_class: Default::default(),
             worst_speed_ratio: 0.0,
