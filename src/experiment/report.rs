@@ -18,6 +18,11 @@ use crate::scenario::metrics::ClassCounts;
 pub struct ConditionSummary {
     /// Episodes.
     pub episodes: usize,
+    /// Distinct episodes: copies of an encounter (same scenario, same
+    /// shifts of every person) count once. Every rate, interval, test and
+    /// mean below rests on these.
+    #[serde(default)]
+    pub distinct_episodes: usize,
     /// Episodes with at least one robot-human contact.
     pub collisions: usize,
     /// `collisions / episodes`.
@@ -162,10 +167,26 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-fn summarise(
-    episodes: &[&EpisodeMetrics],
-    none: &BTreeMap<(String, u64), (bool, bool)>,
-) -> ConditionSummary {
+/// The encounter an episode is one of: its scenario and what its seed made
+/// of each person. Episodes of one condition with the same key are copies.
+fn encounter_key(e: &EpisodeMetrics) -> String {
+    format!("{}|{:?}", e.scenario, e.encounters)
+}
+
+/// `episodes` with copies of an encounter counted once (the first kept).
+fn distinct<'a>(episodes: &[&'a EpisodeMetrics]) -> Vec<&'a EpisodeMetrics> {
+    let mut seen = std::collections::BTreeSet::new();
+    episodes
+        .iter()
+        .copied()
+        .filter(|e| seen.insert(encounter_key(e)))
+        .collect()
+}
+
+fn summarise(all: &[&EpisodeMetrics], none: &BTreeMap<String, (bool, bool)>) -> ConditionSummary {
+    // Copies of an encounter count once: rates, intervals, tests and means
+    // rest on the distinct episodes.
+    let episodes = &distinct(all)[..];
     let n = episodes.len();
     let mean = |f: &dyn Fn(&EpisodeMetrics) -> f64| {
         episodes.iter().map(|e| f(e)).sum::<f64>() / n.max(1) as f64
@@ -181,15 +202,12 @@ fn summarise(
     let is_none = episodes.first().is_some_and(|e| e.condition == "none");
     let pairs: Vec<(bool, bool)> = episodes
         .iter()
-        .filter_map(|e| {
-            none.get(&(e.scenario.clone(), e.seed))
-                .map(|&(n, _)| (n, e.collision))
-        })
+        .filter_map(|e| none.get(&encounter_key(e)).map(|&(n, _)| (n, e.collision)))
         .collect();
     let unsafe_pairs: Vec<(bool, bool)> = episodes
         .iter()
         .filter_map(|e| {
-            none.get(&(e.scenario.clone(), e.seed))
+            none.get(&encounter_key(e))
                 .map(|&(_, n)| (n, e.unsafe_contact))
         })
         .collect();
@@ -204,7 +222,8 @@ fn summarise(
             .add(c.class);
     }
     ConditionSummary {
-        episodes: n,
+        episodes: all.len(),
+        distinct_episodes: n,
         collisions,
         collision_rate: collisions as f64 / n.max(1) as f64,
         collision_rate_ci95: wilson_interval(collisions as u64, n as u64, 0.95),
@@ -247,15 +266,10 @@ fn summarise(
 }
 
 fn group(episodes: &[&EpisodeMetrics]) -> ConditionMap {
-    let none: BTreeMap<(String, u64), (bool, bool)> = episodes
+    let none: BTreeMap<String, (bool, bool)> = episodes
         .iter()
         .filter(|e| e.condition == "none")
-        .map(|e| {
-            (
-                (e.scenario.clone(), e.seed),
-                (e.collision, e.unsafe_contact),
-            )
-        })
+        .map(|e| (encounter_key(e), (e.collision, e.unsafe_contact)))
         .collect();
     let mut labels: Vec<&str> = episodes.iter().map(|e| e.condition.as_str()).collect();
     labels.sort_by_key(|l| condition_order(l));
@@ -361,7 +375,7 @@ impl Report {
 /// A markdown table of conditions.
 pub fn table(map: &ConditionMap) -> String {
     let mut s = String::from(
-        "| condition | episodes | unsafe contact rate [95% CI] | McNemar p vs none | contact rate [95% CI] | McNemar p vs none | contacts still / ok / unsafe | min clearance (m) | median min clearance (m) | task time (s) | SSM violation (s, % of moving) | UMD rejections | planning ms (p99) |\n\
+        "| condition | episodes (distinct) | unsafe contact rate [95% CI] | McNemar p vs none | contact rate [95% CI] | McNemar p vs none | contacts still / ok / unsafe | min clearance (m) | median min clearance (m) | task time (s) | SSM violation (s, % of moving) | UMD rejections | planning ms (p99) |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let p = |m: Option<McNemar>| m.map_or("-".to_string(), |m| format!("{:.3}", m.p_value));
@@ -369,8 +383,9 @@ pub fn table(map: &ConditionMap) -> String {
         let k = &v.contacts_by_class;
         let _ = writeln!(
             s,
-            "| {c} | {} | {:.2} [{:.2}, {:.2}] | {} | {:.2} [{:.2}, {:.2}] | {} | {} / {} / {} | {:.3} | {:.3} | {:.2} | {:.2} ({:.0}%) | {} | {:.1} ({:.1}) |",
+            "| {c} | {} ({}) | {:.2} [{:.2}, {:.2}] | {} | {:.2} [{:.2}, {:.2}] | {} | {} / {} / {} | {:.3} | {:.3} | {:.2} | {:.2} ({:.0}%) | {} | {:.1} ({:.1}) |",
             v.episodes,
+            v.distinct_episodes,
             v.unsafe_contact_rate,
             v.unsafe_contact_rate_ci95.lower,
             v.unsafe_contact_rate_ci95.upper,

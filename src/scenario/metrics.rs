@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::scene::Encounter;
 use crate::sim::pfl::{BodyRegion, ContactClass};
 
 /// Mean and 99th percentile of a latency series, milliseconds.
@@ -120,6 +121,10 @@ pub struct EpisodeMetrics {
     /// `ssm_violation_s / robot_moving_s` (0 when it never moved).
     #[serde(default)]
     pub ssm_violation_fraction: f64,
+    /// What the seed made of each person (time shift, start shift): two
+    /// episodes of a scenario with the same encounters are copies.
+    #[serde(default)]
+    pub encounters: Vec<Encounter>,
     /// Every robot–human contact event, with its ISO/TS 15066 class.
     #[serde(default)]
     pub contacts: Vec<ContactRecord>,

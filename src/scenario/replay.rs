@@ -43,6 +43,7 @@ fn person(source: HumanSource, subject: Option<&str>, action: &str, subaction: u
         subaction: Some(subaction),
         script: None,
         start_s: 0.0,
+        start_jitter_s: 0.0,
         duration_s: None,
         placement: PlacementSpec::default(),
     }))

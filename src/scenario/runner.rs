@@ -151,7 +151,9 @@ impl<'a> EpisodeLoop<'a> {
         // PFL classes need the arm's effective mass: refuse a massless URDF.
         crate::sim::pfl::effective_mass(&arm.model, 0.0).or_run_error(Source::Robot, name)?;
         let environment = load_environment(spec)?;
-        let people = load_people(spec, episode.seed, ctx.data.as_deref())?;
+        let (people, encounters) = load_people(spec, episode.seed, ctx.data.as_deref())?
+            .into_iter()
+            .unzip();
         let world = build_world(spec, &arm, people, environment)?;
         let monitor = Monitor::new(&world, SsmParams::default());
         let recorder = match &options.record {
@@ -192,7 +194,7 @@ impl<'a> EpisodeLoop<'a> {
             lambda,
             task,
             plan: None,
-            tally: EpisodeTally::default(),
+            tally: EpisodeTally::new(encounters),
         })
     }
 

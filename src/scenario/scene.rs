@@ -205,12 +205,32 @@ fn time_jitter(jitter: f64, seed: u64) -> f64 {
     jitter * (2.0 * rng.random::<f64>() - 1.0)
 }
 
-/// Loads and places the scenario's people for `seed`.
+/// The seed's extra skip into a person's clip, uniform in [0, `jitter`] s,
+/// from its own random stream.
+fn start_jitter(jitter: f64, seed: u64) -> f64 {
+    if jitter == 0.0 {
+        return 0.0;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5747_a400_0000_0002);
+    jitter * rng.random::<f64>()
+}
+
+/// What a seed made of one person: the encounter an episode is one of.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Encounter {
+    /// Shift of the person's start time, s.
+    pub time_shift_s: f64,
+    /// Extra seconds skipped into the clip, s.
+    pub start_shift_s: f64,
+}
+
+/// Loads and places the scenario's people for `seed`, with the encounter
+/// the seed made of each.
 pub fn load_people(
     spec: &ScenarioSpec,
     seed: u64,
     data: Option<&Path>,
-) -> Result<Vec<HumanReplay>, RunError> {
+) -> Result<Vec<(HumanReplay, Encounter)>, RunError> {
     if spec.humans.len() > 1 {
         return Err(RunError::new(
             Source::Human,
@@ -221,16 +241,26 @@ pub fn load_people(
     spec.humans
         .iter()
         .map(|h| {
-            let motion = human_motion(spec, h, data)?;
+            let encounter = Encounter {
+                time_shift_s: time_jitter(h.placement.time_jitter_s, seed),
+                start_shift_s: start_jitter(h.start_jitter_s, seed),
+            };
+            let shifted = HumanSpec {
+                start_s: h.start_s + encounter.start_shift_s,
+                ..h.clone()
+            };
+            let motion = human_motion(spec, &shifted, data)?;
             let p = &h.placement;
             let placement = Placement {
                 x: p.position[0],
                 y: p.position[1],
                 yaw: p.yaw_deg.to_radians(),
-                time_offset: p.time_offset_s + time_jitter(p.time_jitter_s, seed),
+                time_offset: p.time_offset_s + encounter.time_shift_s,
                 rate: p.rate,
             };
-            HumanReplay::new(&motion, placement).or_run_error(Source::Human, &spec.name)
+            let replay =
+                HumanReplay::new(&motion, placement).or_run_error(Source::Human, &spec.name)?;
+            Ok((replay, encounter))
         })
         .collect()
 }

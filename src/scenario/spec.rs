@@ -150,6 +150,10 @@ pub struct HumanSpec {
     /// Seconds skipped at the start of the sequence.
     #[serde(default)]
     pub start_s: f64,
+    /// Each seed skips up to this many seconds more (uniform, the seed's
+    /// own draw): seeds start the person at different poses of the clip.
+    #[serde(default)]
+    pub start_jitter_s: f64,
     /// Seconds used (default: to the end).
     #[serde(default)]
     pub duration_s: Option<f64>,

@@ -3,14 +3,15 @@
 use nalgebra::Vector3;
 
 use super::metrics::{ClassCounts, ContactRecord, EpisodeMetrics, Latency};
+use super::scene::Encounter;
 use super::task::TaskTracker;
 use crate::sim::pfl::ContactClass;
 use crate::sim::{ContactKind, MonitorSummary};
 
 /// What an episode counts while it runs: replans and their outcomes, the
 /// tool point's path and the commanded joint positions.
-#[derive(Default)]
 pub struct EpisodeTally {
+    encounters: Vec<Encounter>,
     prediction_ms: Vec<f64>,
     planning_ms: Vec<f64>,
     umd_rejections: usize,
@@ -54,6 +55,21 @@ pub struct EpisodeEnd<'a> {
 }
 
 impl EpisodeTally {
+    /// A tally of an episode whose people met the robot as `encounters`.
+    pub fn new(encounters: Vec<Encounter>) -> Self {
+        EpisodeTally {
+            encounters,
+            prediction_ms: Vec::new(),
+            planning_ms: Vec::new(),
+            umd_rejections: 0,
+            replans: 0,
+            t_star_sum: 0.0,
+            last_tip: None,
+            path_length: 0.0,
+            commanded: Vec::new(),
+        }
+    }
+
     /// Replans done so far.
     pub fn replans(&self) -> usize {
         self.replans
@@ -154,6 +170,7 @@ impl EpisodeTally {
             contacts_by_class: by_class,
             worst_speed_ratio,
             contacts,
+            encounters: self.encounters.clone(),
             goals_reached: end.task.reached(),
             goals_required: end.task.required(),
             task_time_s: end.task.done_at().unwrap_or(end.duration_s),

@@ -10,6 +10,7 @@ use safehri::experiment::report::Report;
 use safehri::experiment::suite::{
     Episode, EpisodeRunner, Shard, SuiteSpec, collect_episodes, merge, run_episodes, shard,
 };
+use safehri::scenario::scene::Encounter;
 use safehri::scenario::{EpisodeMetrics, Latency};
 
 /// Metrics that depend only on the episode; counts its calls; fails on
@@ -49,6 +50,12 @@ impl EpisodeRunner for StandIn {
             ssm_violation_s: 0.5,
             robot_moving_s: 10.0,
             ssm_violation_fraction: 0.05,
+            // Every seed a different encounter, except seeds 100 and 101,
+            // copies of one.
+            encounters: vec![Encounter {
+                time_shift_s: 0.01 * e.seed.min(100) as f64,
+                start_shift_s: 0.0,
+            }],
             contacts: Vec::new(),
             unsafe_contact: collision && e.seed.is_multiple_of(2),
             robot_moving_contact: collision,
@@ -229,7 +236,8 @@ fn reports_aggregate_with_intervals_and_paired_tests() {
     }
     let back: Report = serde_json::from_value(v).unwrap();
     assert_eq!(back, report);
-    assert!(report.markdown().contains("| bnn-oms | 20 | 0.10"));
+    let md = report.markdown();
+    assert!(md.contains("| bnn-oms | 20 (20) | "), "{md}");
     assert_eq!(report.csv().lines().count(), 1 + 5 * 3);
 }
 
@@ -300,4 +308,36 @@ fn check_fails_on_a_planted_regression() {
             .iter()
             .any(|i| i.condition == "reactive" && !i.passed)
     );
+}
+
+#[test]
+fn copies_of_an_encounter_count_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let episodes = load(&suite_files(dir.path()));
+    let out = dir.path().join("out");
+    run_episodes(&episodes, &stand_in(None), &out, 2, false).unwrap();
+    let all = collect_episodes(&out).unwrap();
+    let report = Report::from_episodes(&all);
+    let none = report.conditions.get("none").unwrap();
+    assert_eq!(none.distinct_episodes, none.episodes, "every seed differs");
+    // Two more seeds that repeat one encounter: two episodes, one distinct.
+    let mut more = all.clone();
+    let template = all.iter().find(|e| e.condition == "none").unwrap().clone();
+    for seed in [100, 101] {
+        let mut e = template.clone();
+        e.seed = seed;
+        e.encounters = vec![Encounter {
+            time_shift_s: 1.0,
+            start_shift_s: 0.0,
+        }];
+        e.collision = seed == 100;
+        more.push(e);
+    }
+    let report = Report::from_episodes(&more);
+    let none2 = report.conditions.get("none").unwrap();
+    assert_eq!(none2.episodes, none.episodes + 2);
+    assert_eq!(none2.distinct_episodes, none.distinct_episodes + 1);
+    // The rate rests on the distinct episodes: the first copy (a collision) counts.
+    let expected = (none.collisions + 1) as f64 / none2.distinct_episodes as f64;
+    assert!((none2.collision_rate - expected).abs() < 1e-12);
 }

@@ -255,6 +255,7 @@ actions = [{ kind = "walk", waypoints = [[2.0, 3.0]], speed = 1.0 }]"#,
     )
     .unwrap();
     let mut h = HumanSpec {
+        start_jitter_s: 0.0,
         source: HumanSource::Synthetic,
         subject: None,
         action: None,

@@ -191,6 +191,7 @@ impl HumanSpec {
             return Err((place("subaction"), format!("{s}: expected 1 or 2")));
         }
         number(&place("start_s"), &SPAN_S, self.start_s)?;
+        number(&place("start_jitter_s"), &SPAN_S, self.start_jitter_s)?;
         if let Some(d) = self.duration_s {
             number(&place("duration_s"), &DURATION_S, d)?;
         }
