@@ -215,11 +215,11 @@ fn summarise(all: &[&EpisodeMetrics], none: &BTreeMap<String, (bool, bool)>) -> 
     let mut by_class = ClassCounts::default();
     let mut by_region: BTreeMap<String, ClassCounts> = BTreeMap::new();
     for c in episodes.iter().flat_map(|e| &e.contacts) {
-        by_class.add(c.class);
+        by_class.add(c.pfl.class);
         by_region
-            .entry(c.body_region.as_str().to_string())
+            .entry(c.pfl.body_region.as_str().to_string())
             .or_default()
-            .add(c.class);
+            .add(c.pfl.class);
     }
     ConditionSummary {
         episodes: all.len(),

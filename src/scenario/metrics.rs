@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::scene::Encounter;
-use crate::sim::pfl::{BodyRegion, ContactClass};
+use crate::sim::monitor::PflRecord;
+use crate::sim::pfl::ContactClass;
 
 /// Mean and 99th percentile of a latency series, milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -69,18 +70,9 @@ pub struct ContactRecord {
     pub end_s: f64,
     /// The arm link.
     pub robot_link: String,
-    /// The person's segment.
-    pub human_segment: String,
-    /// Its ISO/TS 15066 body region.
-    pub body_region: BodyRegion,
-    /// The worst class over the event.
-    pub class: ContactClass,
-    /// Largest speed of the robot's contact point, m/s.
-    pub robot_speed_mps: f64,
-    /// Largest relative approach speed along the contact normal, m/s.
-    pub relative_speed_mps: f64,
-    /// The permissible transient contact speed of the region, m/s.
-    pub permissible_speed_mps: Option<f64>,
+    /// Segment, body region, class and speeds.
+    #[serde(flatten)]
+    pub pfl: PflRecord,
     /// Deepest penetration, m.
     pub max_depth_m: f64,
 }

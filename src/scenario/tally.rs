@@ -128,16 +128,16 @@ impl EpisodeTally {
         let contacts = contact_records(summary);
         let mut by_class = ClassCounts::default();
         for c in &contacts {
-            by_class.add(c.class);
+            by_class.add(c.pfl.class);
         }
         let moving: Vec<&ContactRecord> = contacts
             .iter()
-            .filter(|c| c.class != ContactClass::RobotStill)
+            .filter(|c| c.pfl.class != ContactClass::RobotStill)
             .collect();
         let worst_speed_ratio = moving
             .iter()
-            .map(|c| match c.permissible_speed_mps {
-                Some(p) => c.relative_speed_mps / p,
+            .map(|c| match c.pfl.permissible_speed_mps {
+                Some(p) => c.pfl.relative_speed_mps / p,
                 None => f64::INFINITY,
             })
             .fold(0.0, f64::max);
@@ -201,12 +201,7 @@ fn contact_records(summary: &MonitorSummary) -> Vec<ContactRecord> {
                 start_s: e.start,
                 end_s: e.end,
                 robot_link: e.a.clone(),
-                human_segment: p.human_segment.clone(),
-                body_region: p.body_region,
-                class: p.class,
-                robot_speed_mps: p.robot_speed_mps,
-                relative_speed_mps: p.relative_speed_mps,
-                permissible_speed_mps: p.permissible_speed_mps,
+                pfl: p.clone(),
                 max_depth_m: e.max_depth,
             })
         })

@@ -65,7 +65,7 @@ pub struct ContactSample {
 }
 
 /// What ISO/TS 15066 PFL says of one robot–human contact event.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct PflRecord {
     /// The person's segment (`left_hand`, ...).
     pub human_segment: String,
