@@ -155,6 +155,33 @@ pub fn experiment(cmd: ExperimentCommand) -> Result<()> {
     }
 }
 
+/// The models a table runs, loaded once: the calibrated FMP and, if
+/// given, the Seq2Seq baseline.
+struct LoadedModels {
+    fmp: LearnedPredictor,
+    umd_threshold: f64,
+    seq2seq: Option<LearnedPredictor>,
+}
+
+impl LoadedModels {
+    fn load(fmp: &Path, seq2seq: Option<&Path>) -> Result<Self> {
+        let model = load_learned(fmp)?;
+        Ok(LoadedModels {
+            umd_threshold: umd_threshold(&model, fmp)?,
+            fmp: model,
+            seq2seq: seq2seq.map(load_learned).transpose()?,
+        })
+    }
+
+    fn models(&self) -> TableModels<'_> {
+        TableModels {
+            fmp: &self.fmp,
+            umd_threshold: self.umd_threshold,
+            seq2seq: self.seq2seq.as_ref(),
+        }
+    }
+}
+
 /// The calibrated UMD threshold of the model at `path`.
 fn umd_threshold(model: &LearnedPredictor, path: &Path) -> Result<f64> {
     model
@@ -194,14 +221,8 @@ fn table1(
     json: Option<&Path>,
 ) -> Result<()> {
     let source = open_source(data)?;
-    let fmp_p = load_learned(fmp)?;
-    let umd_threshold = umd_threshold(&fmp_p, fmp)?;
-    let s2s = seq2seq.map(load_learned).transpose()?;
-    let models = TableModels {
-        fmp: &fmp_p,
-        umd_threshold,
-        seq2seq: s2s.as_ref(),
-    };
+    let loaded = LoadedModels::load(fmp, seq2seq)?;
+    let models = loaded.models();
     println!(
         "Table 1 ({protocol}, 17 joints, global frame, MPJPE on acceptance in m at 400/800/1200/1600/2000 ms)"
     );
@@ -247,14 +268,8 @@ fn table2(
         .validate()
         .map_err(|e| anyhow::anyhow!("--horizons-ms: {e}"))?;
     let source = open_source(data)?;
-    let fmp_p = load_learned(fmp)?;
-    let umd_threshold = umd_threshold(&fmp_p, fmp)?;
-    let s2s = seq2seq.map(load_learned).transpose()?;
-    let models = TableModels {
-        fmp: &fmp_p,
-        umd_threshold,
-        seq2seq: s2s.as_ref(),
-    };
+    let loaded = LoadedModels::load(fmp, seq2seq)?;
+    let models = loaded.models();
     println!(
         "Table 2: {} {}, 17 joints, {} frame, mean MPJPE (m) over actions",
         options.subject, options.protocol, options.frame

@@ -30,7 +30,7 @@ pub(super) fn assemble(b: &QpBuilder) -> Rows {
     // Assemble A and b: equalities, then inequalities and box rows.
     let (mut ai, mut aj, mut av, mut bv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut r = 0;
-    for (row, rhs) in &b.eq {
+    for (row, rhs) in b.eq.iter().chain(&b.ineq) {
         for &(i, a) in row {
             ai.push(r);
             aj.push(i);
@@ -39,16 +39,7 @@ pub(super) fn assemble(b: &QpBuilder) -> Rows {
         bv.push(*rhs);
         r += 1;
     }
-    let n_eq = r;
-    for (row, rhs) in &b.ineq {
-        for &(i, a) in row {
-            ai.push(r);
-            aj.push(i);
-            av.push(a);
-        }
-        bv.push(*rhs);
-        r += 1;
-    }
+    let n_eq = b.eq.len();
     for i in 0..b.vars {
         if b.upper[i].is_finite() {
             ai.push(r);
