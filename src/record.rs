@@ -6,13 +6,22 @@
 //! - `world/robot/<link>`: a Transform3D per recorded tick; its collision
 //!   shapes as primitives (capsules, boxes, cylinders, spheres, meshes) in
 //!   `world/robot/<link>/geometry`, logged at the first tick and again,
-//!   highlighted red, while the link touches a human;
+//!   coloured by contact class, while the link touches something;
 //! - `world/human<i>`: the 15 body capsules per recorded tick, touched
-//!   segments in red;
+//!   segments coloured by contact class;
+//! - contact colours (ISO/TS 15066 classes of the tick): yellow
+//!   `robot_still` (the person touched a still arm), orange `pfl_ok`
+//!   (moving, below the region's permissible speed), red `pfl_violation`;
+//!   purple a self or environment contact;
+//! - `contacts/robot_speed`, `contacts/relative_speed`,
+//!   `contacts/permissible_speed`, `contacts/speed_ratio`: scalars at each
+//!   tick with a robot–human contact, for its worst contact (largest ratio
+//!   of relative to permissible speed);
 //! - `world/env/<object>/<link>`: the static world (logged static);
 //! - `metrics/clearance`, `metrics/ssm_margin`,
 //!   `metrics/protective_distance`, `metrics/speed_toward_human`: scalars;
-//! - `events`: contact starts and ends as text log entries;
+//! - `events`: contact starts and ends as text log entries, robot–human
+//!   ones with their body region, class and speeds;
 //! - with a planner in the loop, what each replan decided (see
 //!   [`ReplanRecord`]): predicted futures, the selected sample's λσ
 //!   volumes, T*, the UMD decision, the planned path, CHOMP cost and QP status.
@@ -20,7 +29,7 @@
 //! The file is complete when the [`Recorder`] is dropped or
 //! [`Recorder::finish`] is called.
 
-use std::collections::HashSet;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
@@ -28,6 +37,8 @@ use rapier3d::geometry::{SharedShape, TypedShape};
 
 use crate::motion::body::SEGMENTS;
 use crate::robot::urdf::ColliderInfo;
+use crate::sim::monitor::{ContactKind, ContactSample, PflRecord};
+use crate::sim::pfl::ContactClass;
 use crate::sim::{Monitor, TickSink, World};
 
 pub mod readback;
@@ -49,8 +60,50 @@ pub enum RecordError {
 
 const ROBOT_COLOR: [u8; 4] = [190, 190, 200, 255];
 const HUMAN_COLOR: [u8; 4] = [90, 160, 230, 255];
-const TOUCH_COLOR: [u8; 4] = [230, 40, 40, 255];
 const ENV_COLOR: [u8; 4] = [180, 140, 90, 255];
+/// A self or environment contact.
+const OTHER_TOUCH_COLOR: [u8; 4] = [150, 80, 200, 255];
+
+/// The colour of a contact of `class`.
+fn class_color(class: ContactClass) -> [u8; 4] {
+    match class {
+        ContactClass::RobotStill => [240, 200, 40, 255],
+        ContactClass::PflOk => [245, 130, 30, 255],
+        ContactClass::PflViolation => [220, 30, 30, 255],
+    }
+}
+
+/// A robot–human sample's PFL record, if it has one.
+fn pfl_of(monitor: &Monitor, s: &ContactSample) -> Option<PflRecord> {
+    match s.kind {
+        ContactKind::RobotHuman => monitor.classify(s),
+        _ => None,
+    }
+}
+
+/// The ratio of a contact's relative speed to its permissible one
+/// (infinite when no permissible speed is known and the robot moves).
+fn speed_ratio(p: &PflRecord) -> f64 {
+    match p.permissible_speed_mps {
+        Some(v) => p.relative_speed_mps / v,
+        None if p.class == ContactClass::RobotStill => 0.0,
+        None => f64::INFINITY,
+    }
+}
+
+/// A contact event's class and speeds for the event log.
+fn pfl_text(p: &PflRecord) -> String {
+    let permissible = p
+        .permissible_speed_mps
+        .map_or("unknown".to_string(), |v| format!("{v:.3} m/s"));
+    format!(
+        "{} {}, robot {:.3} m/s, relative {:.3} m/s, permissible {permissible}",
+        p.body_region.as_str(),
+        p.class.as_str(),
+        p.robot_speed_mps,
+        p.relative_speed_mps,
+    )
+}
 
 /// Writes an episode to a .rrd file.
 pub struct Recorder {
@@ -58,7 +111,8 @@ pub struct Recorder {
     file: PathBuf,
     every: u64,
     recorded: u64,
-    touched_links: HashSet<String>,
+    /// Links drawn in a contact colour at the last recorded tick.
+    touched_links: HashMap<String, [u8; 4]>,
     link_names: Vec<String>,
 }
 
@@ -103,7 +157,7 @@ impl Recorder {
             file: file.to_path_buf(),
             every: every.max(1),
             recorded: 0,
-            touched_links: HashSet::new(),
+            touched_links: HashMap::new(),
             link_names,
         };
         r.log_static_world(world)?;
@@ -268,6 +322,70 @@ impl Recorder {
         Ok(())
     }
 
+    /// Re-logs the geometry of the link called `name` in `color`.
+    fn log_link_named(&self, world: &World, name: &str, color: [u8; 4]) -> Result<(), RecordError> {
+        match self.link_names.iter().position(|n| n == name) {
+            Some(li) => self.log_link_geometry(world, li, color),
+            None => Ok(()),
+        }
+    }
+
+    /// The contact colour of every touching link and human segment at the
+    /// monitor's last tick (the worst class wins), after logging the worst
+    /// robot–human contact's speeds.
+    #[allow(clippy::type_complexity)]
+    fn log_contact_speeds(
+        &self,
+        monitor: &Monitor,
+    ) -> Result<(HashMap<String, [u8; 4]>, HashMap<String, [u8; 4]>), RecordError> {
+        let mut links: HashMap<String, (u8, [u8; 4])> = HashMap::new();
+        let mut segments: HashMap<String, (u8, [u8; 4])> = HashMap::new();
+        let mut worst: Option<PflRecord> = None;
+        let samples = monitor.last().map_or(&[][..], |m| &m.contacts[..]);
+        for s in samples {
+            let pfl = pfl_of(monitor, s);
+            // Rank: other contacts below the PFL classes, worse classes higher.
+            let (rank, color) = match &pfl {
+                Some(p) => (1 + p.class as u8, class_color(p.class)),
+                None => (0, OTHER_TOUCH_COLOR),
+            };
+            for (map, key) in [(&mut links, &s.a), (&mut segments, &s.b)] {
+                let e = map.entry(key.clone()).or_insert((rank, color));
+                if rank > e.0 {
+                    *e = (rank, color);
+                }
+            }
+            if let Some(p) = pfl
+                && worst
+                    .as_ref()
+                    .is_none_or(|w| speed_ratio(&p) > speed_ratio(w))
+            {
+                worst = Some(p);
+            }
+        }
+        if let Some(p) = worst {
+            let series = [
+                ("contacts/robot_speed", p.robot_speed_mps),
+                ("contacts/relative_speed", p.relative_speed_mps),
+                (
+                    "contacts/permissible_speed",
+                    p.permissible_speed_mps.unwrap_or(f64::NAN),
+                ),
+                ("contacts/speed_ratio", speed_ratio(&p)),
+            ];
+            for (path, v) in series {
+                if v.is_finite() {
+                    self.rec
+                        .log(path, &rerun::Scalars::new([v]))
+                        .map_err(|e| self.err(&e))?;
+                }
+            }
+        }
+        let colors =
+            |m: HashMap<String, (u8, [u8; 4])>| m.into_iter().map(|(k, (_, c))| (k, c)).collect();
+        Ok((colors(links), colors(segments)))
+    }
+
     /// Records the current tick of `world` (if it is one of every `every`).
     pub fn record(&mut self, world: &World, monitor: &Monitor) -> Result<(), RecordError> {
         let tick = world.tick();
@@ -296,23 +414,15 @@ impl Recorder {
             }
         }
         let metrics = monitor.last();
-        // Touching parts.
-        let mut touched_links = HashSet::new();
-        let mut touched_segments: HashSet<String> = HashSet::new();
-        if let Some(m) = metrics {
-            for c in &m.contacts {
-                touched_links.insert(c.a.clone());
-                touched_segments.insert(c.b.clone());
+        let (touched_links, touched_segments) = self.log_contact_speeds(monitor)?;
+        for (name, color) in &touched_links {
+            if self.touched_links.get(name) != Some(color) {
+                self.log_link_named(world, name, *color)?;
             }
         }
-        for name in touched_links.symmetric_difference(&self.touched_links) {
-            if let Some(li) = self.link_names.iter().position(|n| n == name) {
-                let color = if touched_links.contains(name) {
-                    TOUCH_COLOR
-                } else {
-                    ROBOT_COLOR
-                };
-                self.log_link_geometry(world, li, color)?;
+        for name in self.touched_links.keys() {
+            if !touched_links.contains_key(name) {
+                self.log_link_named(world, name, ROBOT_COLOR)?;
             }
         }
         self.touched_links = touched_links;
@@ -326,11 +436,10 @@ impl Recorder {
             let colors: Vec<[u8; 4]> = SEGMENTS
                 .iter()
                 .map(|s| {
-                    if touched_segments.contains(&format!("human{h}/{}", s.name)) {
-                        TOUCH_COLOR
-                    } else {
-                        HUMAN_COLOR
-                    }
+                    touched_segments
+                        .get(&format!("human{h}/{}", s.name))
+                        .copied()
+                        .unwrap_or(HUMAN_COLOR)
                 })
                 .collect();
             let labels: Vec<&str> = SEGMENTS.iter().map(|s| s.name).collect();
@@ -367,13 +476,15 @@ impl Recorder {
                 .map_err(|e| self.err(&e))?;
         }
         for e in monitor.started() {
+            let pfl = e.pfl.as_ref().map(|p| format!(", {}", pfl_text(p)));
             let text = format!(
-                "contact start ({}): {} touches {} at t = {:.3} s, depth {:.1} mm",
+                "contact start ({}): {} touches {} at t = {:.3} s, depth {:.1} mm{}",
                 e.kind.as_str(),
                 e.a,
                 e.b,
                 e.start,
-                e.max_depth * 1e3
+                e.max_depth * 1e3,
+                pfl.unwrap_or_default()
             );
             self.rec
                 .log(
@@ -383,13 +494,15 @@ impl Recorder {
                 .map_err(|e| self.err(&e))?;
         }
         for e in monitor.ended() {
+            let pfl = e.pfl.as_ref().map(|p| format!(", worst: {}", pfl_text(p)));
             let text = format!(
-                "contact end ({}): {} and {} after {:.3} s, max depth {:.1} mm",
+                "contact end ({}): {} and {} after {:.3} s, max depth {:.1} mm{}",
                 e.kind.as_str(),
                 e.a,
                 e.b,
                 e.duration,
-                e.max_depth * 1e3
+                e.max_depth * 1e3,
+                pfl.unwrap_or_default()
             );
             self.rec
                 .log(

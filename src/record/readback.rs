@@ -1,6 +1,7 @@
 //! Reading a recording back with the rerun crate itself (no viewer, no
 //! Python): per entity of an `.rrd` file, its rows, whether it is static,
-//! its timelines, the `tick` of every row and its scalar and text values.
+//! its timelines, the `tick` of every row and its scalar, text and colour
+//! values.
 //! The tests check recordings with it; a person can use it to see what a
 //! file holds (`RecordingContent` serializes to JSON).
 
@@ -8,7 +9,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use rerun::external::arrow::array::{Array, ArrayRef, Float64Array, StringArray};
+use rerun::external::arrow::array::{Array, ArrayRef, Float64Array, StringArray, UInt32Array};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{Component, StoreKind};
@@ -38,6 +39,8 @@ pub struct EntityContent {
     pub scalars: Vec<f64>,
     /// Every value of its `Text` components (text log entries), row by row.
     pub texts: Vec<String>,
+    /// Every value of its `Color` components as `[r, g, b, a]`, row by row.
+    pub colors: Vec<[u8; 4]>,
 }
 
 /// A recording's entities, by path (`/world/robot/base`, `/plan/t_star_s`, ...).
@@ -90,6 +93,7 @@ impl RecordingContent {
         }
         let scalar = rerun::components::Scalar::name();
         let text = rerun::components::Text::name();
+        let color = rerun::components::Color::name();
         for column in chunk.components().0.values() {
             let kind = column.descriptor.component_type;
             let list = &column.list_array;
@@ -103,6 +107,11 @@ impl RecordingContent {
                     && let Some(v) = values.as_any().downcast_ref::<StringArray>()
                 {
                     e.texts.extend(v.iter().flatten().map(str::to_owned));
+                } else if kind == Some(color)
+                    && let Some(v) = values.as_any().downcast_ref::<UInt32Array>()
+                {
+                    // Rerun packs a colour as 0xRRGGBBAA.
+                    e.colors.extend(v.iter().flatten().map(u32::to_be_bytes));
                 }
             }
         }

@@ -149,13 +149,18 @@ impl<'a> EpisodeLoop<'a> {
             .or_run_error(Source::Condition, name)?;
         let arm = load_arm(spec)?;
         // PFL classes need the arm's effective mass: refuse a massless URDF.
-        crate::sim::pfl::effective_mass(&arm.model, 0.0).or_run_error(Source::Robot, name)?;
+        crate::sim::pfl::effective_mass(&arm.model, spec.pfl.payload_kg)
+            .or_run_error(Source::Robot, name)?;
         let environment = load_environment(spec)?;
         let (people, encounters) = load_people(spec, episode.seed, ctx.data.as_deref())?
             .into_iter()
             .unzip();
         let world = build_world(spec, &arm, people, environment)?;
-        let monitor = Monitor::new(&world, SsmParams::default());
+        let monitor = Monitor::new(&world, SsmParams::default()).with_pfl(
+            &world,
+            spec.pfl.table(),
+            spec.pfl.payload_kg,
+        );
         let recorder = match &options.record {
             Some(path) => Some(
                 Recorder::create(path, &world, options.record_every.max(1))

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::condition::Condition;
 use crate::motion::synth::SynthScript;
+use crate::sim::pfl::{BodyRegion, PflTable, RegionLimits};
 
 mod toml_error;
 mod validate;
@@ -56,6 +57,10 @@ pub struct ScenarioSpec {
     /// Planner parameters.
     #[serde(default)]
     pub planner: PlannerSpec,
+    /// ISO/TS 15066 power and force limiting: the payload and, optionally,
+    /// body-region limits replacing the standard's.
+    #[serde(default)]
+    pub pfl: PflSpec,
 }
 
 /// The arm and where it stands.
@@ -336,6 +341,36 @@ impl Default for PlannerSpec {
             iterations: default_iterations(),
             budget_ms: default_budget_ms(),
             qp: true,
+        }
+    }
+}
+
+/// ISO/TS 15066 power and force limiting parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PflSpec {
+    /// The payload the arm carries, kg (`m_L` in the effective mass
+    /// `m_R = M/2 + m_L`).
+    #[serde(default)]
+    pub payload_kg: f64,
+    /// Limits per body region (`face`, `chest`, ... as in results) replacing
+    /// the standard's Tables A.2 and A.3; when given, every region must be.
+    #[serde(default)]
+    pub regions: Option<std::collections::BTreeMap<String, RegionLimits>>,
+}
+
+impl PflSpec {
+    /// The body-region table the monitor classifies contacts with: the
+    /// override if the scenario gives one, else the standard's.
+    pub fn table(&self) -> PflTable {
+        match &self.regions {
+            Some(regions) => PflTable::new(BodyRegion::ALL.map(|r| {
+                regions
+                    .get(r.as_str())
+                    .copied()
+                    .unwrap_or_else(|| r.limits())
+            })),
+            None => PflTable::default(),
         }
     }
 }

@@ -51,7 +51,8 @@ pub enum BodyRegion {
 }
 
 /// The limits of one body region.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RegionLimits {
     /// Maximum permissible quasi-static force, N (Table A.2).
     pub max_force_n: f64,
@@ -62,6 +63,23 @@ pub struct RegionLimits {
 }
 
 impl BodyRegion {
+    /// Every region, in table order.
+    pub const ALL: [BodyRegion; 8] = [
+        BodyRegion::Face,
+        BodyRegion::Chest,
+        BodyRegion::Pelvis,
+        BodyRegion::UpperArm,
+        BodyRegion::LowerArm,
+        BodyRegion::Hand,
+        BodyRegion::Thigh,
+        BodyRegion::LowerLeg,
+    ];
+
+    /// The region named `name` (as in [`BodyRegion::as_str`]).
+    pub fn from_name(name: &str) -> Option<BodyRegion> {
+        BodyRegion::ALL.into_iter().find(|r| r.as_str() == name)
+    }
+
     /// The region's name in results.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -76,7 +94,8 @@ impl BodyRegion {
         }
     }
 
-    /// The region's limits (ISO/TS 15066:2016 Tables A.2 and A.3).
+    /// The region's limits in the standard (ISO/TS 15066:2016 Tables A.2
+    /// and A.3).
     pub fn limits(self) -> RegionLimits {
         let (max_force_n, spring_n_per_mm, mass_kg) = match self {
             BodyRegion::Face => (65.0, 75.0, 4.4),
@@ -115,13 +134,55 @@ impl BodyRegion {
     }
 
     /// The permissible relative speed of a transient contact with a robot
+    /// of effective mass `robot_mass_kg` under the standard's limits, m/s.
+    pub fn permissible_speed(self, robot_mass_kg: f64) -> f64 {
+        self.limits().permissible_speed(robot_mass_kg)
+    }
+}
+
+impl RegionLimits {
+    /// The permissible relative speed of a transient contact with a robot
     /// of effective mass `robot_mass_kg`, m/s (equation A.6 with the
     /// transient force).
-    pub fn permissible_speed(self, robot_mass_kg: f64) -> f64 {
-        let l = self.limits();
-        let mu = 1.0 / (1.0 / l.mass_kg + 1.0 / robot_mass_kg);
-        let k = l.spring_n_per_mm * 1000.0;
-        TRANSIENT_FACTOR * l.max_force_n / (mu * k).sqrt()
+    pub fn permissible_speed(&self, robot_mass_kg: f64) -> f64 {
+        let mu = 1.0 / (1.0 / self.mass_kg + 1.0 / robot_mass_kg);
+        let k = self.spring_n_per_mm * 1000.0;
+        TRANSIENT_FACTOR * self.max_force_n / (mu * k).sqrt()
+    }
+}
+
+/// The limits of every body region: the standard's by default, or a
+/// scenario's override (`[pfl.regions]`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PflTable {
+    limits: [RegionLimits; 8],
+}
+
+impl Default for PflTable {
+    fn default() -> Self {
+        PflTable {
+            limits: BodyRegion::ALL.map(BodyRegion::limits),
+        }
+    }
+}
+
+impl PflTable {
+    /// A table with `limits` for every region (indexed as
+    /// [`BodyRegion::ALL`]); the scenario checks make sure that each value
+    /// is positive.
+    pub fn new(limits: [RegionLimits; 8]) -> Self {
+        PflTable { limits }
+    }
+
+    /// The limits of `region`.
+    pub fn limits(&self, region: BodyRegion) -> RegionLimits {
+        self.limits[region as usize]
+    }
+
+    /// The permissible transient contact speed of `region` against a robot
+    /// of effective mass `robot_mass_kg`, m/s.
+    pub fn permissible_speed(&self, region: BodyRegion, robot_mass_kg: f64) -> f64 {
+        self.limits(region).permissible_speed(robot_mass_kg)
     }
 }
 

@@ -190,3 +190,58 @@ fn a_person_walking_into_a_still_arm_is_not_struck() {
     // A still arm is never in SSM violation, however close the person.
     assert_eq!(summary.ssm_violation_ticks, 0);
 }
+
+#[test]
+fn a_body_region_table_and_a_payload_change_the_verdict() {
+    use safehri::sim::pfl::{PflTable, RegionLimits};
+    // The slow swing of `a_slow_swing_touches_below_the_permissible_speed`
+    // (at most 0.4 m/s), judged with 5 N limits and a 2 kg payload.
+    let path = JointPath::new(
+        vec![0.0, 6.0],
+        vec![
+            vec![-std::f64::consts::FRAC_PI_2],
+            vec![std::f64::consts::FRAC_PI_2],
+        ],
+        1,
+    )
+    .unwrap();
+    let limits = RegionLimits {
+        max_force_n: 5.0,
+        spring_n_per_mm: 50.0,
+        mass_kg: 2.0,
+    };
+    let config = WorldConfig {
+        mode: ArmMode::Kinematic,
+        ..Default::default()
+    };
+    let arm = load(fixture("swing_arm.urdf"));
+    let mut world = World::new(
+        &arm,
+        &path.sample(0.0).0,
+        vec![standing_person(7.0)],
+        Vec::new(),
+        config,
+    )
+    .unwrap();
+    let mut monitor = Monitor::new(&world, SsmParams::default()).with_pfl(
+        &world,
+        PflTable::new([limits; 8]),
+        2.0,
+    );
+    let summary = run_replay(&mut world, &mut monitor, &path, 6.0, None).unwrap();
+    // m_R = 2 kg / 2 + 2 kg payload = 3 kg; v = 2 F / √(μ k).
+    let mu = 1.0 / (1.0 / 2.0 + 1.0 / 3.0);
+    let expected = 10.0 / (mu * 50_000.0f64).sqrt();
+    let events = human_events(&summary);
+    assert!(!events.is_empty());
+    for e in events {
+        let p = e.pfl.as_ref().unwrap();
+        assert!((p.permissible_speed_mps.unwrap() - expected).abs() < 1e-12);
+    }
+    assert!(
+        human_events(&summary)
+            .iter()
+            .any(|e| e.pfl.as_ref().unwrap().class == ContactClass::PflViolation),
+        "0.4 m/s is above {expected:.3} m/s"
+    );
+}

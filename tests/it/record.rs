@@ -10,6 +10,7 @@ use std::process::Command;
 
 use safehri::record::readback::{EntityContent, RecordingContent};
 use safehri::scenario::replay::{ReplayHuman, ReplayReport, ReplaySpec, run};
+use safehri::sim::pfl::ContactClass;
 use safehri::sim::{ArmMode, JointPath, Placement, SsmParams, WorldConfig};
 
 fn root() -> PathBuf {
@@ -132,6 +133,74 @@ fn a_recording_reads_back_with_its_entities_timelines_and_values() {
     let table = entity(&v, "/world/env/table/table");
     assert!(table.is_static);
     assert!(table.ticks.is_empty());
+}
+
+/// The colours the recording gives the ISO/TS 15066 contact classes.
+fn class_colour(class: ContactClass) -> [u8; 4] {
+    match class {
+        ContactClass::RobotStill => [240, 200, 40, 255],
+        ContactClass::PflOk => [245, 130, 30, 255],
+        ContactClass::PflViolation => [220, 30, 30, 255],
+    }
+}
+
+#[test]
+fn a_recording_marks_contacts_with_their_class_and_speeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let (report, file) = record_swing(dir.path());
+    let v = read_back(&file);
+    let human_events: Vec<_> = report
+        .summary
+        .events
+        .iter()
+        .filter_map(|e| e.pfl.as_ref())
+        .collect();
+    assert!(!human_events.is_empty(), "the swing strikes the person");
+    // Speeds at every recorded tick with a robot-human contact, for the
+    // worst one: ratio = relative / permissible, never above the events' worst.
+    let relative = &entity(&v, "/contacts/relative_speed").scalars;
+    let permissible = &entity(&v, "/contacts/permissible_speed").scalars;
+    let ratio = &entity(&v, "/contacts/speed_ratio").scalars;
+    let robot = &entity(&v, "/contacts/robot_speed").scalars;
+    assert!(!ratio.is_empty());
+    assert_eq!(relative.len(), ratio.len());
+    assert_eq!(robot.len(), ratio.len());
+    for i in 0..ratio.len() {
+        assert!((ratio[i] - relative[i] / permissible[i]).abs() < 1e-12);
+    }
+    let worst_event = human_events
+        .iter()
+        .map(|p| p.relative_speed_mps / p.permissible_speed_mps.unwrap())
+        .fold(0.0, f64::max);
+    let worst_logged = ratio.iter().copied().fold(0.0, f64::max);
+    assert!(
+        worst_logged <= worst_event + 1e-12,
+        "{worst_logged} > {worst_event}"
+    );
+    // Each touched segment was drawn in its class's colour at some tick, and
+    // each event's text names its region and class.
+    let colours = &entity(&v, "/world/human0").colors;
+    let events = &entity(&v, "/events").texts;
+    for p in &human_events {
+        let text = format!("{} {}", p.body_region.as_str(), p.class.as_str());
+        assert!(
+            events.iter().any(|t| t.contains(&text)),
+            "{text} in {events:?}"
+        );
+    }
+    let worst_class = human_events.iter().map(|p| p.class).max().unwrap();
+    assert!(
+        colours.contains(&class_colour(worst_class)),
+        "{worst_class:?} colour on the person"
+    );
+    // The arm link that struck is drawn in a class colour too.
+    let arm = &entity(&v, "/world/robot/arm/geometry/0").colors;
+    assert!(
+        human_events
+            .iter()
+            .any(|p| arm.contains(&class_colour(p.class))),
+        "{arm:?}"
+    );
 }
 
 #[test]

@@ -379,3 +379,92 @@ fn a_missing_file_names_itself() {
     let err = ScenarioSpec::load(Path::new("/no/such/scenario.toml")).unwrap_err();
     assert!(err.to_string().contains("/no/such/scenario.toml"), "{err}");
 }
+
+/// A `[pfl]` table giving every body region the same limits, with `edit`
+/// applied to the text.
+fn pfl_table(edit: impl Fn(String) -> String) -> String {
+    let regions = [
+        "face",
+        "chest",
+        "pelvis",
+        "upper_arm",
+        "lower_arm",
+        "hand",
+        "thigh",
+        "lower_leg",
+    ];
+    let mut text = format!("{MINIMAL}[pfl]\npayload_kg = 1.5\n[pfl.regions]\n");
+    for r in regions {
+        text.push_str(&format!(
+            "{r} = {{ max_force_n = 100.0, spring_n_per_mm = 50.0, mass_kg = 2.0 }}\n"
+        ));
+    }
+    edit(text)
+}
+
+#[test]
+fn a_body_region_table_overrides_the_standard() {
+    use safehri::sim::pfl::BodyRegion;
+    let spec = parse(&pfl_table(|t| t)).unwrap();
+    assert!((spec.pfl.payload_kg - 1.5).abs() < 1e-12);
+    let table = spec.pfl.table();
+    for r in BodyRegion::ALL {
+        let l = table.limits(r);
+        assert_eq!(
+            (l.max_force_n, l.spring_n_per_mm, l.mass_kg),
+            (100.0, 50.0, 2.0)
+        );
+        // v = 2 F / √(μ k) with μ = (1/2 + 1/3)⁻¹.
+        let mu = 1.0 / (1.0 / 2.0 + 1.0 / 3.0);
+        let v = 200.0 / (mu * 50_000.0f64).sqrt();
+        assert!((table.permissible_speed(r, 3.0) - v).abs() < 1e-12);
+    }
+    // Without a table, the standard's.
+    let spec = parse(MINIMAL).unwrap();
+    assert_eq!(
+        spec.pfl.table().limits(BodyRegion::Hand),
+        BodyRegion::Hand.limits()
+    );
+    assert_eq!(spec.pfl.payload_kg, 0.0);
+}
+
+#[test]
+fn a_bad_body_region_table_names_its_key() {
+    refused_at(
+        &pfl_table(|t| t.replace("hand = {", "# hand = {")),
+        "pfl.regions.hand",
+        "missing: a body-region table must give every region",
+    );
+    refused_at(
+        &pfl_table(|t| t.replace("thigh = {", "tail = {")),
+        "pfl.regions.tail",
+        "not a body region",
+    );
+    for (key, bad) in [
+        ("max_force_n", "0.0"),
+        ("spring_n_per_mm", "-5.0"),
+        ("mass_kg", "nan"),
+    ] {
+        let text = pfl_table(|t| {
+            let line = "chest = { max_force_n = 100.0, spring_n_per_mm = 50.0, mass_kg = 2.0 }";
+            let value = match key {
+                "max_force_n" => "100.0",
+                "spring_n_per_mm" => "50.0",
+                _ => "2.0",
+            };
+            t.replace(
+                line,
+                &line.replace(&format!("{key} = {value}"), &format!("{key} = {bad}")),
+            )
+        });
+        refused_at(&text, &format!("pfl.regions.chest.{key}"), "expected");
+    }
+    refused_at(
+        &pfl_table(|t| t.replace("payload_kg = 1.5", "payload_kg = -1.0")),
+        "pfl.payload_kg",
+        "kilograms",
+    );
+    // A limit key the table does not know is a parse error with its line.
+    let err = parse(&pfl_table(|t| t.replace("mass_kg = 2.0 }", "mass = 2.0 }"))).unwrap_err();
+    assert!(matches!(err, ScenarioError::Parse { .. }), "{err}");
+}

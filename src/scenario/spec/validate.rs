@@ -7,12 +7,13 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use super::{
-    HumanSource, HumanSpec, PlannerSpec, PredictorSpec, ScenarioError, ScenarioSpec, SensingSpec,
-    TaskSpec, TimingSpec,
+    HumanSource, HumanSpec, PflSpec, PlannerSpec, PredictorSpec, ScenarioError, ScenarioSpec,
+    SensingSpec, TaskSpec, TimingSpec,
 };
 use crate::motion::synth::bounds::{ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S};
 use crate::motion::synth::{SYNTHETIC_ACTIONS, SyntheticSet};
 use crate::scenario::condition::Condition;
+use crate::sim::pfl::BodyRegion;
 
 /// A goal's tolerance, joint-space distance.
 const TOLERANCE_RAD: Bounds = Bounds::above(0.0, PI, "radians");
@@ -45,6 +46,15 @@ const MARGIN_M: Bounds = Bounds::below(0.0, 1.0, "metres");
 const ITERATIONS: (usize, usize) = (1, 1000);
 /// Wall-clock budget per replan, milliseconds.
 const BUDGET_MS: Bounds = Bounds::above(0.0, 60_000.0, "milliseconds");
+
+/// A payload, kg.
+const PAYLOAD_KG: Bounds = Bounds::below(0.0, 1000.0, "kilograms");
+/// A body region's maximum quasi-static force, N.
+const FORCE_N: Bounds = Bounds::above(0.0, 10_000.0, "newtons");
+/// A body region's effective spring constant, N/mm.
+const SPRING_N_PER_MM: Bounds = Bounds::above(0.0, 10_000.0, "N/mm");
+/// A body region's effective mass, kg.
+const REGION_MASS_KG: Bounds = Bounds::above(0.0, 1000.0, "kilograms");
 
 /// A key and what is wrong with its value.
 type Problem = (String, String);
@@ -96,7 +106,8 @@ impl ScenarioSpec {
         self.timing.check()?;
         self.sensing.check()?;
         self.predictor.check()?;
-        self.planner.check()
+        self.planner.check()?;
+        self.pfl.check()
     }
 
     /// Name, seeds and conditions.
@@ -295,5 +306,47 @@ impl PlannerSpec {
         number("planner.margin_m", &MARGIN_M, self.margin_m)?;
         count("planner.iterations", self.iterations, ITERATIONS)?;
         number("planner.budget_ms", &BUDGET_MS, self.budget_ms)
+    }
+}
+
+impl PflSpec {
+    /// A payload of zero or more; an override table names only body
+    /// regions, names every one, and gives positive limits.
+    fn check(&self) -> Result<(), Problem> {
+        number("pfl.payload_kg", &PAYLOAD_KG, self.payload_kg)?;
+        let Some(regions) = &self.regions else {
+            return Ok(());
+        };
+        let names: Vec<&str> = BodyRegion::ALL.iter().map(|r| r.as_str()).collect();
+        for (name, limits) in regions {
+            if BodyRegion::from_name(name).is_none() {
+                return Err((
+                    format!("pfl.regions.{name}"),
+                    format!("not a body region: expected one of {}", names.join(", ")),
+                ));
+            }
+            let place = format!("pfl.regions.{name}");
+            number(
+                &format!("{place}.max_force_n"),
+                &FORCE_N,
+                limits.max_force_n,
+            )?;
+            number(
+                &format!("{place}.spring_n_per_mm"),
+                &SPRING_N_PER_MM,
+                limits.spring_n_per_mm,
+            )?;
+            number(&format!("{place}.mass_kg"), &REGION_MASS_KG, limits.mass_kg)?;
+        }
+        if let Some(missing) = names.iter().find(|n| !regions.contains_key(**n)) {
+            return Err((
+                format!("pfl.regions.{missing}"),
+                format!(
+                    "missing: a body-region table must give every region ({})",
+                    names.join(", ")
+                ),
+            ));
+        }
+        Ok(())
     }
 }

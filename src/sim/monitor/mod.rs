@@ -15,7 +15,7 @@ use std::collections::HashMap;
 use rapier3d::parry::query;
 use serde::Serialize;
 
-use super::pfl::{BodyRegion, ContactClass, STILL_SPEED, effective_mass};
+use super::pfl::{BodyRegion, ContactClass, PflTable, STILL_SPEED, effective_mass};
 use super::ssm::{SsmParams, SsmState};
 use super::world::World;
 use crate::motion::body::SEGMENTS;
@@ -197,6 +197,7 @@ pub struct Monitor {
     violations: u64,
     moving_ticks: u64,
     robot_mass: Option<f64>,
+    pfl: PflTable,
     last: Option<TickMetrics>,
 }
 
@@ -246,8 +247,18 @@ impl Monitor {
             violations: 0,
             moving_ticks: 0,
             robot_mass: effective_mass(model, 0.0).ok(),
+            pfl: PflTable::default(),
             last: None,
         }
+    }
+
+    /// The monitor classifying contacts with the body-region limits `table`
+    /// and an arm carrying `payload_kg` (the default is the standard's table
+    /// and no payload).
+    pub fn with_pfl(mut self, world: &World, table: PflTable, payload_kg: f64) -> Self {
+        self.robot_mass = effective_mass(world.model(), payload_kg).ok();
+        self.pfl = table;
+        self
     }
 
     /// The SSM parameters.
@@ -400,7 +411,7 @@ impl Monitor {
                         duration: 0.0,
                         max_depth: s.depth,
                         open: true,
-                        pfl: self.pfl_record(s),
+                        pfl: self.classify(s),
                     });
                     let i = self.events.len() - 1;
                     self.open.insert(key.clone(), i);
@@ -426,14 +437,18 @@ impl Monitor {
         }
     }
 
-    /// The PFL record a new robot–human event starts with.
-    fn pfl_record(&self, s: &ContactSample) -> Option<PflRecord> {
+    /// What PFL says of one tick's contact sample: its region, speeds,
+    /// permissible speed and class (`None` unless robot–human). A new event
+    /// starts with it.
+    pub fn classify(&self, s: &ContactSample) -> Option<PflRecord> {
         if s.kind != ContactKind::RobotHuman {
             return None;
         }
         let segment = s.b.split_once('/').map_or(s.b.as_str(), |(_, seg)| seg);
         let region = BodyRegion::of_segment(segment)?;
-        let permissible = self.robot_mass.map(|m| region.permissible_speed(m));
+        let permissible = self
+            .robot_mass
+            .map(|m| self.pfl.permissible_speed(region, m));
         Some(PflRecord {
             human_segment: segment.to_string(),
             body_region: region,
