@@ -67,8 +67,11 @@ pub struct QpConfig {
     pub tolerance: f64,
     /// Interior-point iterations per solve.
     pub max_solver_iterations: u32,
-    /// Time limit per solve.
-    pub time_limit: Duration,
+    /// Wall-clock limit per solve (`None`: none). The default is none:
+    /// the iteration cap alone ends a solve, so a loaded machine cannot
+    /// change a plan (a 50 ms limit here once made episodes depend on the
+    /// machine's load).
+    pub time_limit: Option<Duration>,
     /// Skip the QP when CHOMP's result already satisfies every constraint.
     pub skip_if_feasible: bool,
     /// Waypoints certified at least, even past T* (where the grown
@@ -94,7 +97,7 @@ impl Default for QpConfig {
             max_steps: 4,
             tolerance: 2e-3,
             max_solver_iterations: 100,
-            time_limit: Duration::from_millis(50),
+            time_limit: None,
             skip_if_feasible: false,
             min_certified: 5,
             max_certified: 25,

@@ -116,7 +116,7 @@ pub(super) fn solve(
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(config.max_solver_iterations)
-        .time_limit(config.time_limit.as_secs_f64())
+        .time_limit(config.time_limit.map_or(f64::INFINITY, |t| t.as_secs_f64()))
         .build()
         .map_err(|e| PlanError::Solver(e.to_string()))?;
     let mut solver = DefaultSolver::new(&p, &lin, &a, &bv, &cones, settings)
