@@ -51,6 +51,10 @@ START_S, DURATION_S = 2.0, 12.0
 # base stays out of reach. (At 0.75 even the oracle collided in most
 # scenarios: the person leaned into links the arm cannot move away.)
 CLOSEST_X = 0.95
+# People of the `beside` group stand and work in place: at 0.95 m they
+# stayed out of the arm's reach (`none` made an unsafe contact in 2% of its
+# encounters), so they stand 0.15 m closer, the torso at the table's edge.
+CLOSEST_X_BY_GROUP = {"crossing": CLOSEST_X, "beside": 0.80, "unlike": CLOSEST_X}
 GROUPS = {
     "crossing": ["walking", "walkingtogether", "walkingdog"],
     "beside": ["eating", "phoning", "smoking", "takingphoto", "purchases"],
@@ -70,9 +74,9 @@ def reference():
     return mod
 
 
-def placement(ref, action, sub):
+def placement(ref, action, sub, closest_x):
     """Yaw (degrees) turning the clip's main direction of travel to world y,
-    and the position putting its closest root point at CLOSEST_X (after the
+    and the position putting its closest root point at `closest_x` (after the
     runner's recentring, which removes the mean root position)."""
     path = glob.glob(str(DATA / "S11" / f"{action}_{sub}.txt*"))[0]
     p = ref.positions_global(ref.load_file(path))[::2, 0, :]  # 25 fps root, mm, Y up
@@ -84,7 +88,7 @@ def placement(ref, action, sub):
     yaw = math.pi / 2 - math.atan2(axis[1], axis[0])
     c, s = math.cos(yaw), math.sin(yaw)
     x = c * root[:, 0] - s * root[:, 1]
-    return math.degrees(yaw), CLOSEST_X - x.min()
+    return math.degrees(yaw), closest_x - x.min()
 
 CONDITIONS = ["none", "reactive", "zero-velocity", "constant-velocity", "seq2seq",
               "bnn-mean", "bnn-oms", "oracle"]
@@ -153,7 +157,7 @@ def main():
             for action in actions:
                 for sub in (1, 2):
                     rel = Path(arm) / f"{action}-{sub}.toml"
-                    yaw, cx = placement(ref, action, sub)
+                    yaw, cx = placement(ref, action, sub, CLOSEST_X_BY_GROUP[group])
                     fmt = lambda suffix, conditions, fallback: TEMPLATE.format(
                         arm=arm, action=action, subaction=sub, group=group, suffix=suffix,
                         conditions=", ".join(f'"{c}"' for c in conditions), fallback=fallback,
