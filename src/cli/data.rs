@@ -9,6 +9,7 @@ use clap::Args;
 use safehri::motion::MotionSource;
 use safehri::motion::dataset::H36mFolder;
 use safehri::motion::synth::SyntheticSet;
+use safehri::predict::input::{ObservationFilter, SensorModel};
 
 /// `--data` / `--synthetic`.
 #[derive(Args)]
@@ -19,6 +20,41 @@ pub struct DataArgs {
     /// Use the built-in synthetic set instead of Human3.6M.
     #[arg(long, conflicts_with = "data")]
     pub synthetic: bool,
+}
+
+/// `--noise-m` / `--noise-seed` / `--filter`: what the robot's sensor
+/// makes of each observed window (the scenario runner's sensing).
+#[derive(Args, Clone, Copy)]
+pub struct SensorArgs {
+    /// Gaussian position noise (m) on every observed joint and frame, as a
+    /// scenario's `sensing.position_noise_m` (the future is left clean).
+    #[arg(long = "noise-m", default_value_t = 0.0)]
+    pub noise_m: f64,
+    /// Seed of that noise (each window derives its own).
+    #[arg(long, default_value_t = 0)]
+    pub noise_seed: u64,
+    /// Filter on the observed window before prediction: kalman-ca (a
+    /// constant-acceleration Kalman smoother, a no-op without noise) or none;
+    /// a scenario's `sensing.filter`.
+    #[arg(long, default_value = "kalman-ca")]
+    pub filter: ObservationFilter,
+}
+
+impl SensorArgs {
+    /// The sensor model, or why the flags make none.
+    pub fn model(&self) -> Result<SensorModel> {
+        if !(self.noise_m >= 0.0 && self.noise_m < 1.0) {
+            bail!(
+                "--noise-m {}: expected metres in [0, 1)",
+                self.noise_m
+            );
+        }
+        Ok(SensorModel {
+            noise_m: self.noise_m,
+            noise_seed: self.noise_seed,
+            filter: self.filter,
+        })
+    }
 }
 
 /// The motion source `data` names (Human3.6M by default).

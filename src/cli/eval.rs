@@ -17,7 +17,7 @@ use safehri::predict::fmp::config::ModelKind;
 use safehri::predict::predictor_from_spec;
 use safehri::predict::uq_eval::{CollectConfig, Scored, ScoredTable, collect, table};
 
-use super::data::select_actions;
+use super::data::{SensorArgs, select_actions};
 use super::save_json;
 
 /// `safehri eval`.
@@ -60,8 +60,9 @@ pub struct EvalArgs {
     /// Predicted frames per window (25 fps).
     #[arg(long, default_value_t = DEFAULT_PREDICTED)]
     predicted: usize,
-    /// Samples drawn from a probabilistic predictor (the sample mean is scored).
-    #[arg(long, default_value_t = 1)]
+    /// Samples drawn from a probabilistic predictor (the sample mean is
+    /// scored; deterministic predictors give one whatever is asked).
+    #[arg(long, default_value_t = 64)]
     samples: usize,
     /// Base seed for the predictor's random draws.
     #[arg(long, default_value_t = 0)]
@@ -75,6 +76,9 @@ pub struct EvalArgs {
     /// Score the OMS-selected sample (least summed σ) instead of the sample mean.
     #[arg(long)]
     oms: bool,
+    /// The sensor each observed window is seen through.
+    #[command(flatten)]
+    sensor: SensorArgs,
 }
 
 /// The motion data of `eval` and the subject scored: `--synthetic`, `--data`,
@@ -118,6 +122,7 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         predicted: args.predicted,
         samples: args.samples,
         seed: args.seed,
+        sensor: args.sensor.model()?,
     };
     let report = evaluate(source.as_ref(), predictor.as_ref(), &config)?;
     print!("{}", format_table(&report));
@@ -135,8 +140,8 @@ fn eval_scored(
     let predictor = safehri::predict::registry::load_learned(Path::new(&args.predictor))
         .context("--umd and --oms need a learned model folder as --predictor")?;
     let meta = predictor.meta().clone();
-    let threshold = if args.umd {
-        Some(meta.umd.as_ref().map(|u| u.threshold).ok_or_else(|| {
+    let umd = if args.umd {
+        Some(meta.umd.as_ref().ok_or_else(|| {
             anyhow::anyhow!(
                 "{}: the model has no UMD threshold yet; run `safehri calibrate --predictor {}` first",
                 args.predictor,
@@ -146,6 +151,16 @@ fn eval_scored(
     } else {
         None
     };
+    if let Some(frames) = umd.and_then(|u| u.frames)
+        && frames != args.predicted
+    {
+        bail!(
+            "{}: its UMD threshold was calibrated over {frames} predicted frames; --umd needs --predicted {frames} (or recalibrate with --predicted {})",
+            args.predictor,
+            args.predicted
+        );
+    }
+    let threshold = umd.map(|u| u.threshold);
     if args.samples < 2 && meta.net.kind == ModelKind::Fmp {
         bail!("--umd and --oms need several samples: pass e.g. --samples 64");
     }
@@ -168,6 +183,8 @@ fn eval_scored(
         samples: args.samples,
         seed: args.seed,
         oms: meta.oms,
+        sensor: args.sensor.model()?,
+        umd: umd.map(|u| u.score).unwrap_or_default(),
     };
     let (records, skipped) = collect(source, &predictor, &cfg)?;
     let scored = if args.oms { Scored::Oms } else { Scored::Mean };

@@ -14,7 +14,7 @@ use safehri::motion::protocol::Protocol;
 use safehri::predict::fmp::LearnedPredictor;
 use safehri::predict::registry::load_learned;
 
-use super::data::{DataArgs, open_source};
+use super::data::{DataArgs, SensorArgs, open_source};
 use super::save_json;
 
 /// The `safehri experiment` commands.
@@ -24,6 +24,8 @@ pub enum ExperimentCommand {
     Table1 {
         #[command(flatten)]
         data: DataArgs,
+        #[command(flatten)]
+        sensor: SensorArgs,
         /// Walking-only FMP model folder (calibrated).
         #[arg(long)]
         fmp: PathBuf,
@@ -44,6 +46,8 @@ pub enum ExperimentCommand {
     Table2 {
         #[command(flatten)]
         data: DataArgs,
+        #[command(flatten)]
+        sensor: SensorArgs,
         /// FMP model folder (calibrated).
         #[arg(long)]
         fmp: PathBuf,
@@ -77,6 +81,8 @@ pub enum ExperimentCommand {
     Uncertainty {
         #[command(flatten)]
         data: DataArgs,
+        #[command(flatten)]
+        sensor: SensorArgs,
         /// Model folder (calibrated).
         #[arg(long)]
         predictor: PathBuf,
@@ -103,6 +109,7 @@ pub fn experiment(cmd: ExperimentCommand) -> Result<()> {
     match cmd {
         ExperimentCommand::Table1 {
             data,
+            sensor,
             fmp,
             seq2seq,
             protocol,
@@ -112,12 +119,16 @@ pub fn experiment(cmd: ExperimentCommand) -> Result<()> {
             &data,
             &fmp,
             seq2seq.as_deref(),
-            protocol,
-            samples,
+            Table1Options {
+                protocol,
+                samples,
+                sensor: sensor.model()?,
+            },
             json.as_deref(),
         ),
         ExperimentCommand::Table2 {
             data,
+            sensor,
             fmp,
             seq2seq,
             subject,
@@ -133,11 +144,13 @@ pub fn experiment(cmd: ExperimentCommand) -> Result<()> {
                 frame,
                 horizons_ms,
                 samples,
+                sensor: sensor.model()?,
             };
             table2(&data, &fmp, seq2seq.as_deref(), &options, json.as_deref())
         }
         ExperimentCommand::Uncertainty {
             data,
+            sensor,
             predictor,
             subject,
             protocol,
@@ -149,6 +162,7 @@ pub fn experiment(cmd: ExperimentCommand) -> Result<()> {
                 subject,
                 protocol,
                 samples,
+                sensor: sensor.model()?,
             };
             uncertainty(&data, &predictor, &options, &heldout, json.as_deref())
         }
@@ -216,17 +230,16 @@ fn table1(
     data: &DataArgs,
     fmp: &Path,
     seq2seq: Option<&Path>,
-    protocol: Protocol,
-    samples: usize,
+    options: Table1Options,
     json: Option<&Path>,
 ) -> Result<()> {
     let source = open_source(data)?;
     let loaded = LoadedModels::load(fmp, seq2seq)?;
     let models = loaded.models();
     println!(
-        "Table 1 ({protocol}, 17 joints, global frame, MPJPE on acceptance in m at 400/800/1200/1600/2000 ms)"
+        "Table 1 ({}, 17 joints, global frame, MPJPE on acceptance in m at 400/800/1200/1600/2000 ms)",
+        options.protocol
     );
-    let options = Table1Options { protocol, samples };
     let table = tables::table1(source.as_ref(), &models, &options, print_table1_set)?;
     save_json(json, &table.json())
 }

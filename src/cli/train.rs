@@ -7,7 +7,7 @@ use clap::Args;
 
 use safehri::motion::FrameConvention;
 
-use super::data::{DataArgs, open_source, select_some_actions};
+use super::data::{DataArgs, SensorArgs, open_source, select_some_actions};
 
 /// `safehri train`.
 #[derive(Args)]
@@ -112,6 +112,17 @@ pub struct CalibrateArgs {
     /// Quantile of D kept as the threshold.
     #[arg(long, default_value_t = 0.95)]
     pub quantile: f64,
+    /// Predicted frames D is computed over: the runner's horizon
+    /// (planner.waypoints; default: the model's own).
+    #[arg(long)]
+    pub predicted: Option<usize>,
+    /// How D is reduced: root-relative (pose and root variance, each over
+    /// its median) or global (the first releases').
+    #[arg(long, default_value = "root-relative", value_parser = ["root-relative", "global"])]
+    pub reduction: String,
+    /// The sensor the windows are observed through.
+    #[command(flatten)]
+    pub sensor: SensorArgs,
 }
 
 /// `safehri train`.
@@ -193,19 +204,25 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
         actions: meta.training.actions.clone(),
         frame: meta.net.frame,
         observed: meta.net.observed,
-        predicted: meta.net.predicted,
+        predicted: args.predicted.unwrap_or(meta.net.predicted),
         stride: args.stride.max(1),
         max_windows: args.max_windows,
         samples: args.samples,
         seed: args.seed,
         quantile: args.quantile,
+        sensor: args.sensor.model()?,
+        root_relative: args.reduction == "root-relative",
     };
     let (cal, _) = run_calibrate(source.as_ref(), &predictor, &cfg)?;
     println!(
-        "D_thd = {:.6e} m^2 ({}th percentile of D over {} training windows; median {:.6e})",
+        "D_thd = {:.6e} ({}th percentile of D over {} training windows of {} predicted frames, {} reduction, noise {} m, filter {}; median {:.6e})",
         cal.threshold,
         (cal.quantile * 100.0).round(),
         cal.windows,
+        cfg.predicted,
+        args.reduction,
+        cfg.sensor.noise_m,
+        cfg.sensor.filter.as_str(),
         cal.median
     );
     let mut meta = model_file::read_meta(&args.predictor)?;

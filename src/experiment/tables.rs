@@ -13,7 +13,7 @@ use crate::motion::protocol::Protocol;
 use crate::motion::{FrameConvention, JointSet, MotionSource};
 use crate::predict::eval::EvalError;
 use crate::predict::fmp::LearnedPredictor;
-use crate::predict::oms::OmsConfig;
+use crate::predict::input::SensorModel;
 use crate::predict::uq_eval::{CollectConfig, Scored, ScoredTable, WindowRecord, collect, table};
 use crate::predict::{ConstantVelocity, Predictor, ZeroVelocity};
 
@@ -44,7 +44,8 @@ fn paper_config(
     protocol: Protocol,
     frame: FrameConvention,
     samples: usize,
-    oms: OmsConfig,
+    fmp: &LearnedPredictor,
+    sensor: SensorModel,
 ) -> CollectConfig {
     CollectConfig {
         subjects,
@@ -56,7 +57,9 @@ fn paper_config(
         predicted: PREDICTED,
         samples,
         seed: 0,
-        oms,
+        oms: fmp.meta().oms,
+        sensor,
+        umd: fmp.meta().umd.as_ref().map(|u| u.score).unwrap_or_default(),
     }
 }
 
@@ -67,6 +70,8 @@ pub struct Table1Options {
     pub protocol: Protocol,
     /// Samples per prediction.
     pub samples: usize,
+    /// The sensor noise and filter of the observed windows.
+    pub sensor: SensorModel,
 }
 
 /// One test set of Table 1: an action and the subjects it is taken from.
@@ -172,7 +177,8 @@ pub fn table1_set(
         options.protocol,
         FrameConvention::Global,
         options.samples,
-        models.fmp.meta().oms,
+        models.fmp,
+        options.sensor,
     );
     let (zr, skipped) = collect(source, &ZeroVelocity, &cfg)?;
     let zero_velocity = table(&zr, &horizons, Scored::Mean, None);
@@ -233,6 +239,8 @@ pub struct Table2Options {
     pub horizons_ms: Vec<u32>,
     /// Samples per prediction.
     pub samples: usize,
+    /// The sensor noise and filter of the observed windows.
+    pub sensor: SensorModel,
 }
 
 impl Table2Options {
@@ -415,7 +423,8 @@ pub fn table2(
             options.protocol,
             options.frame,
             options.samples,
-            models.fmp.meta().oms,
+            models.fmp,
+            options.sensor,
         ),
         last: None,
         skipped: Vec::new(),

@@ -8,6 +8,7 @@ use crate::motion::protocol::Protocol;
 use crate::motion::{ACTIONS, FrameConvention, JointSet, MotionSource};
 use crate::predict::eval::EvalError;
 use crate::predict::fmp::LearnedPredictor;
+use crate::predict::input::SensorModel;
 use crate::predict::uq_eval::{
     CollectConfig, Scored, UncertaintySummary, WindowRecord, auroc, collect, summarize, table,
 };
@@ -21,6 +22,8 @@ pub struct UncertaintyOptions {
     pub protocol: Protocol,
     /// Samples per prediction.
     pub samples: usize,
+    /// The sensor noise and filter of the observed windows.
+    pub sensor: SensorModel,
 }
 
 /// The figures on the trained actions.
@@ -112,6 +115,8 @@ pub fn trained_actions(
         samples: options.samples,
         seed: 0,
         oms: meta.oms,
+        sensor: options.sensor,
+        umd: meta.umd.as_ref().map(|u| u.score).unwrap_or_default(),
     };
     let (records, skipped) = collect(source, predictor, &config)?;
     let summary = summarize(&records, 40.0)

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
+use super::input::SensorModel;
 use super::{PredictRequest, Predictor};
 use crate::motion::protocol::{Protocol, Window};
 use crate::motion::{FrameConvention, JointSet, Motion, MotionError, MotionSource};
@@ -41,6 +42,9 @@ pub struct EvalConfig {
     pub samples: usize,
     /// Base seed; each window derives its own from it.
     pub seed: u64,
+    /// The sensor noise and filter applied to each observed window (the
+    /// future is left clean).
+    pub sensor: SensorModel,
 }
 
 /// Per-action figures in the order evaluated, serialised as a JSON object.
@@ -294,12 +298,15 @@ fn score_window(
 ) -> Result<Vec<f64>, EvalError> {
     let motion = motion.expect("windows only come from present subactions");
     let start = window.first_predicted;
-    let observed = motion.slice(start - config.observed..start);
+    let seed = window_seed(config.seed, action, window);
+    let observed = config
+        .sensor
+        .observe(&motion.slice(start - config.observed..start), seed);
     let truth = motion.slice(start..start + config.predicted);
     let request = PredictRequest {
         frames: config.predicted,
         samples: config.samples,
-        seed: window_seed(config.seed, action, window),
+        seed,
     };
     let prediction = predictor.predict(&observed, &request)?;
     if prediction.is_empty()

@@ -5,6 +5,7 @@
 pub mod baselines;
 pub mod eval;
 pub mod fmp;
+pub mod input;
 pub mod model_file;
 pub mod oms;
 pub mod registry;

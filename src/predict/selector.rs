@@ -3,7 +3,7 @@
 
 use super::Prediction;
 use super::oms::{OmsConfig, OmsPick, select};
-use super::umd::prediction_variance;
+use super::umd::UmdReduction;
 
 /// What the selector decided about one prediction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,6 +20,8 @@ pub struct Selection {
 pub struct Selector {
     /// The calibrated UMD threshold on D(x_p).
     pub umd_threshold: f64,
+    /// How D(x_p) is reduced (the calibration's).
+    pub umd: UmdReduction,
     /// The OMS parameters (λ, e_max).
     pub oms: OmsConfig,
 }
@@ -27,7 +29,7 @@ pub struct Selector {
 impl Selector {
     /// Gates and picks; `None` for a prediction without σ.
     pub fn select(&self, prediction: &Prediction) -> Option<Selection> {
-        let accepted = prediction_variance(prediction) < self.umd_threshold;
+        let accepted = self.umd.score(prediction) < self.umd_threshold;
         let pick = select(prediction, &self.oms)?;
         Some(Selection { accepted, pick })
     }

@@ -9,10 +9,20 @@
 //! coordinates (the trace of each joint's 3×3 sample covariance), in m². It
 //! is the mean squared distance of a sample's joint from the samples' mean
 //! joint, which weighs every joint and frame alike.
+//!
+//! That global reduction lets the root's travel dominate: a walker's
+//! sampled futures spread along the walk, so walkers read as "unseen"
+//! even on clean data. The [`UmdReduction::RootRelative`] reduction splits D
+//! into the variance of the pose relative to each sample's own root and the
+//! variance of the root relative to how far it is predicted to travel,
+//! divides each by its median over the calibration windows, and adds them:
+//! neither term can swamp the other, an unfamiliar pose counts as much as an
+//! unfamiliar path, and travelling far is not in itself unfamiliar.
 
 use serde::{Deserialize, Serialize};
 
 use super::Prediction;
+use super::input::SensorModel;
 use crate::motion::Motion;
 
 /// D(x_p) of a set of sampled means (see the module docs), m². Zero for a
@@ -59,6 +69,89 @@ pub fn prediction_variance(prediction: &Prediction) -> f64 {
     epistemic_variance(&prediction.samples)
 }
 
+/// The two parts of D: the variance of the pose relative to each sample's
+/// root (joint 0), m², and the root's variance relative to its predicted
+/// travel ([`ROOT_TRAVEL_FLOOR_M`]), dimensionless.
+pub fn pose_and_root_variance(samples: &[Motion]) -> (f64, f64) {
+    let joints = samples[0].joints();
+    let relative: Vec<Motion> = samples
+        .iter()
+        .map(|s| {
+            let positions = s
+                .positions()
+                .chunks(joints)
+                .flat_map(|frame| frame[1..].iter().map(move |p| p - frame[0]))
+                .collect();
+            Motion::new(joints - 1, positions)
+        })
+        .collect();
+    let roots: Vec<Motion> = samples
+        .iter()
+        .map(|s| Motion::new(1, s.positions().iter().step_by(joints).copied().collect()))
+        .collect();
+    let travel = mean_root_travel_sq(&roots);
+    let floor = ROOT_TRAVEL_FLOOR_M * ROOT_TRAVEL_FLOOR_M;
+    (
+        epistemic_variance(&relative),
+        epistemic_variance(&roots) / (travel + floor),
+    )
+}
+
+/// The root term of the root-relative reduction is the root's variance
+/// relative to its squared predicted travel plus this floor squared, m: a
+/// walker's futures spread along a long path without being unseen, while a
+/// person standing still is judged on the absolute spread. Chosen on S11
+/// (`safehri eval --umd --noise-m 0.01 --protocol mao256`, 5 mm-calibrated
+/// model): with 0.3 m the UMD rejects 4.9% of all windows and 0% of
+/// walking's; 0.1 m rejected 5.6% (walkingdog 35%); the root variance
+/// without the travel rejected 10.0% (walking 57%).
+pub const ROOT_TRAVEL_FLOOR_M: f64 = 0.3;
+
+/// Mean over predicted frames of the squared distance of the samples' mean
+/// root from its first predicted position, m².
+fn mean_root_travel_sq(roots: &[Motion]) -> f64 {
+    let n = roots.len() as f64;
+    let frames = roots[0].frames();
+    let mean = |t: usize| roots.iter().map(|r| r.positions()[t]).sum::<nalgebra::Vector3<f64>>() / n;
+    let first = mean(0);
+    (0..frames).map(|t| (mean(t) - first).norm_squared()).sum::<f64>() / frames.max(1) as f64
+}
+
+/// How D(x_p) is reduced to the one number the threshold is compared with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum UmdReduction {
+    /// [`epistemic_variance`] of the global-frame positions (the first
+    /// releases' reduction).
+    #[default]
+    Global,
+    /// [`pose_and_root_variance`]'s parts, each divided by its median over
+    /// the calibration windows, summed (dimensionless).
+    RootRelative {
+        /// Median pose variance over the calibration windows, m².
+        pose_scale_m2: f64,
+        /// Median travel-relative root variance over the calibration
+        /// windows (dimensionless; the name keeps the file format).
+        root_scale_m2: f64,
+    },
+}
+
+impl UmdReduction {
+    /// D(x_p) of `prediction` under this reduction (0 for one sample).
+    pub fn score(&self, prediction: &Prediction) -> f64 {
+        match *self {
+            UmdReduction::Global => prediction_variance(prediction),
+            UmdReduction::RootRelative {
+                pose_scale_m2,
+                root_scale_m2,
+            } => {
+                let (pose, root) = pose_and_root_variance(&prediction.samples);
+                pose / pose_scale_m2 + root / root_scale_m2
+            }
+        }
+    }
+}
+
 /// The paper's threshold: with the M values sorted ascending, D_([0.95 M])
 /// (1-based index, rounded, clamped to 1..=M). `None` for no values.
 pub fn percentile_threshold(values: &[f64], quantile: f64) -> Option<f64> {
@@ -100,14 +193,28 @@ pub struct UmdCalibration {
     pub subjects: Vec<String>,
     /// Actions of the windows.
     pub actions: Vec<String>,
-    /// How D is reduced to one number.
+    /// How D is reduced to one number, in words.
     pub reduction: String,
     /// Median D over the windows, for reference.
     pub median: f64,
+    /// The reduction with its scales (absent in older files: the global one).
+    #[serde(default)]
+    pub score: UmdReduction,
+    /// Predicted frames D was computed over (absent in older files: the
+    /// model's own horizon). The runner refuses another horizon.
+    #[serde(default)]
+    pub frames: Option<usize>,
+    /// The sensor noise and filter of the calibration windows (absent in
+    /// older files: clean windows, no filter).
+    #[serde(default)]
+    pub sensor: SensorModel,
 }
 
-/// The reduction, as written into the metadata.
+/// The global reduction, in words.
 pub const REDUCTION: &str = "mean over predicted frames and joints of the trace of each joint's sample covariance of the predicted means (m^2)";
+
+/// The root-relative reduction, in words.
+pub const ROOT_RELATIVE_REDUCTION: &str = "root-relative pose variance / its calibration median + root variance / (mean squared root travel + 0.3^2 m^2) / its calibration median (variances: mean over predicted frames and joints of the trace of the sample covariance of the predicted means)";
 
 /// What `safehri calibrate` computes D over.
 #[derive(Clone, Debug)]
@@ -132,6 +239,12 @@ pub struct CalibrateConfig {
     pub seed: u64,
     /// Quantile (0.95).
     pub quantile: f64,
+    /// The sensor noise and filter the windows are observed through (as
+    /// the runner observes people).
+    pub sensor: SensorModel,
+    /// Reduce D root-relatively ([`UmdReduction::RootRelative`]) rather
+    /// than globally.
+    pub root_relative: bool,
 }
 
 /// Computes D(x_p) over training windows and its quantile: the UMD
@@ -161,7 +274,13 @@ pub fn calibrate(
     } else {
         all
     };
-    let d: Vec<f64> = refs
+    if cfg.samples < 2 {
+        return Err(super::eval::EvalError::Config(format!(
+            "calibrate: D(x_p) is the variance over MC-dropout samples: {} sample(s) give D = 0 and a threshold of 0, which would reject every observation; use --samples 2 or more (64 by default)",
+            cfg.samples
+        )));
+    }
+    let parts: Vec<(f64, f64)> = refs
         .par_iter()
         .enumerate()
         .map(|(i, r)| {
@@ -171,17 +290,51 @@ pub fn calibrate(
                 .chunks(3)
                 .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
                 .collect();
-            let observed = Motion::new(super::fmp::config::JOINTS, obs);
+            let seed = super::fmp::masks::sample_seed(cfg.seed, i as u64);
+            let observed = cfg
+                .sensor
+                .observe(&Motion::new(super::fmp::config::JOINTS, obs), seed);
             let req = super::PredictRequest {
                 frames: cfg.predicted,
                 samples: cfg.samples,
-                seed: super::fmp::masks::sample_seed(cfg.seed, i as u64),
+                seed,
             };
-            predictor
-                .predict(&observed, &req)
-                .map(|p| prediction_variance(&p))
+            predictor.predict(&observed, &req).map(|p| {
+                if cfg.root_relative {
+                    pose_and_root_variance(&p.samples)
+                } else {
+                    (prediction_variance(&p), 0.0)
+                }
+            })
         })
         .collect::<Result<_, _>>()?;
+    let median_of = |v: Vec<f64>| percentile_threshold(&v, 0.5).unwrap_or(0.0);
+    let score = if cfg.root_relative {
+        let pose_scale_m2 = median_of(parts.iter().map(|p| p.0).collect());
+        let root_scale_m2 = median_of(parts.iter().map(|p| p.1).collect());
+        if !(pose_scale_m2 > 0.0 && root_scale_m2 > 0.0) {
+            return Err(super::eval::EvalError::Config(format!(
+                "calibrate: the median pose or root variance over {} windows is 0 (pose {pose_scale_m2:e}, root {root_scale_m2:e} m^2): is the model deterministic?",
+                parts.len()
+            )));
+        }
+        UmdReduction::RootRelative {
+            pose_scale_m2,
+            root_scale_m2,
+        }
+    } else {
+        UmdReduction::Global
+    };
+    let d: Vec<f64> = parts
+        .iter()
+        .map(|&(a, b)| match score {
+            UmdReduction::Global => a,
+            UmdReduction::RootRelative {
+                pose_scale_m2,
+                root_scale_m2,
+            } => a / pose_scale_m2 + b / root_scale_m2,
+        })
+        .collect();
     let threshold = percentile_threshold(&d, cfg.quantile).unwrap_or(0.0);
     let median = percentile_threshold(&d, 0.5).unwrap_or(0.0);
     Ok((
@@ -194,8 +347,15 @@ pub fn calibrate(
             seed: cfg.seed,
             subjects: cfg.subjects.clone(),
             actions: cfg.actions.clone(),
-            reduction: REDUCTION.into(),
+            reduction: if cfg.root_relative {
+                ROOT_RELATIVE_REDUCTION.into()
+            } else {
+                REDUCTION.into()
+            },
             median,
+            score,
+            frames: Some(cfg.predicted),
+            sensor: cfg.sensor,
         },
         d,
     ))

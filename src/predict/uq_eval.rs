@@ -9,6 +9,8 @@ use serde::Serialize;
 
 use super::eval::{EvalError, window_seed};
 use super::oms::{self, OmsConfig};
+use super::input::SensorModel;
+use super::umd::UmdReduction;
 use super::{PredictRequest, Predictor, umd};
 use crate::motion::protocol::Protocol;
 use crate::motion::{FrameConvention, JointSet, Motion, MotionError, MotionSource};
@@ -74,6 +76,10 @@ pub struct CollectConfig {
     pub seed: u64,
     /// OMS parameters (T* of the selected sample).
     pub oms: OmsConfig,
+    /// The sensor noise and filter applied to each observed window.
+    pub sensor: SensorModel,
+    /// How D(x_p) is reduced (the calibration's).
+    pub umd: UmdReduction,
 }
 
 fn erf_cov(lambda: f64) -> f64 {
@@ -94,16 +100,19 @@ fn record(
     first: usize,
     motion: &Motion,
 ) -> Result<WindowRecord, EvalError> {
-    let observed = motion.slice(first - cfg.observed..first);
     let truth = motion.slice(first..first + cfg.predicted);
     let w = crate::motion::protocol::Window {
         subaction,
         first_predicted: first,
     };
+    let seed = window_seed(cfg.seed, action, &w);
+    let observed = cfg
+        .sensor
+        .observe(&motion.slice(first - cfg.observed..first), seed);
     let request = PredictRequest {
         frames: cfg.predicted,
         samples: cfg.samples,
-        seed: window_seed(cfg.seed, action, &w),
+        seed,
     };
     let p = predictor.predict(&observed, &request)?;
     if p.is_empty()
@@ -120,7 +129,7 @@ fn record(
     let err_mean: Vec<f64> = (0..cfg.predicted)
         .map(|t| mean.frame_error(t, &truth, t))
         .collect();
-    let d = (p.len() > 1).then(|| umd::prediction_variance(&p));
+    let d = (p.len() > 1).then(|| cfg.umd.score(&p));
     let sel = oms::select(&p, &cfg.oms);
     let err_oms = sel.map(|s| {
         (0..cfg.predicted)

@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::spec::SensingSpec;
 use crate::motion::{FPS, Motion};
+use crate::predict::input::standard_normal as normal;
 use crate::sim::HumanReplay;
 
 /// Observed frames fed to predictors (1.92 s at 25 fps).
@@ -14,7 +15,9 @@ pub const OBSERVED_FRAMES: usize = 48;
 /// The sensor model: the last [`OBSERVED_FRAMES`] frames of the person's 17
 /// joints at 25 fps ending `latency_s` before the tick, with Gaussian
 /// position noise per joint and frame and joints that drop out (held from
-/// the previous frame). Its random stream is the episode seed's own.
+/// the previous frame), then the scenario's filter
+/// ([`crate::predict::input::ObservationFilter`]). Its random stream is the
+/// episode seed's own.
 pub struct Observer {
     sensing: SensingSpec,
     rng: ChaCha8Rng,
@@ -51,16 +54,9 @@ impl Observer {
                 positions.push(v);
             }
         }
-        Motion::new(17, positions)
+        s.filter
+            .apply(&Motion::new(17, positions), s.position_noise_m)
     }
-}
-
-/// One standard normal draw (Box-Muller). Kept rather than a distribution
-/// crate's sampler: the suites' baselines rest on this exact stream.
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 /// The true future: the person's 17 joints at `t + k / 25 s`, k = 1..=frames.

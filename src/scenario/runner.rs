@@ -369,14 +369,28 @@ fn forecaster(
         .transpose()?;
     let selector = match (recipe.obstacles, &learned) {
         (ObstacleRule::GatedOmsSample, Some(m)) => {
-            let threshold = m.meta().umd.as_ref().map(|u| u.threshold).ok_or_else(|| {
+            let umd = m.meta().umd.as_ref().ok_or_else(|| {
                 model_error(format!(
                     "{}: the model has no UMD threshold; run `safehri calibrate` on it",
                     spec.predictor.model_path().display()
                 ))
             })?;
+            // D is a mean over predicted frames: a threshold calibrated over
+            // another horizon means something else.
+            if let Some(frames) = umd.frames
+                && frames != spec.planner.waypoints
+            {
+                return Err(model_error(format!(
+                    "{}: its UMD threshold was calibrated over {frames} predicted frames, but planner.waypoints = {} predicts {}; recalibrate with `safehri calibrate --predicted {}` or set planner.waypoints = {frames}",
+                    spec.predictor.model_path().display(),
+                    spec.planner.waypoints,
+                    spec.planner.waypoints,
+                    spec.planner.waypoints
+                )));
+            }
             Some(Selector {
-                umd_threshold: threshold,
+                umd_threshold: umd.threshold,
+                umd: umd.score,
                 oms: OmsConfig {
                     lambda,
                     e_max: spec.predictor.e_max_m,

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::condition::Condition;
 use crate::motion::synth::SynthScript;
+use crate::predict::input::ObservationFilter;
 use crate::sim::pfl::{BodyRegion, PflTable, RegionLimits};
 
 mod toml_error;
@@ -237,8 +238,9 @@ impl Default for TimingSpec {
     }
 }
 
-/// Sensor imperfections applied to the observed human.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// Sensor imperfections applied to the observed human, and the filter the
+/// robot runs on what it observes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensingSpec {
     /// Standard deviation of Gaussian position noise per joint, metres.
@@ -250,6 +252,26 @@ pub struct SensingSpec {
     /// Delay between the world and the observation, seconds.
     #[serde(default)]
     pub latency_s: f64,
+    /// The filter run on every observed window before any predictor sees
+    /// it (`kalman-ca`, the default, or `none`; see
+    /// [`crate::predict::input`]). It does nothing without position noise.
+    #[serde(default = "default_filter")]
+    pub filter: ObservationFilter,
+}
+
+impl Default for SensingSpec {
+    fn default() -> Self {
+        SensingSpec {
+            position_noise_m: 0.0,
+            joint_dropout: 0.0,
+            latency_s: 0.0,
+            filter: default_filter(),
+        }
+    }
+}
+
+fn default_filter() -> ObservationFilter {
+    ObservationFilter::KalmanCa
 }
 
 /// What to do when the unseen-motion detector rejects an observation.

@@ -148,6 +148,7 @@ pub(crate) fn condition_input(
         } else {
             f64::NEG_INFINITY
         },
+        umd: Default::default(),
         oms: OmsConfig::default(),
     };
     let forecaster = Forecaster::new(
