@@ -357,6 +357,57 @@ fn the_qp_restores_feasibility_of_a_slightly_infeasible_chomp_result() {
     assert!(limit_violation(&shape, &robot.limits, &fixed) <= 1e-6);
 }
 
+/// The QP's variables end at `max_certified`; the waypoints after it stay
+/// CHOMP's. A repair of the head must keep the acceleration at the first
+/// fixed waypoint within the limit (its row's only variable is the last
+/// variable waypoint), or the result fails the limit check and the planner
+/// falls back although the clearance holds.
+#[test]
+fn a_repair_of_the_head_keeps_the_junction_with_the_fixed_tail_within_the_limits() {
+    let robot = panda();
+    let k = 50;
+    let (a, b) = start_goal();
+    let free = PredictedObstacles::empty(k);
+    let (_, x, report) = plan_once(&robot, &a, &b, &free, k);
+    assert_eq!(report.outcome, QpOutcome::Feasible, "{report:?}");
+    let n = robot.dof();
+    // A small object just beside the tool at waypoint 12 (of 25 certified):
+    // the plan passes 2 cm from it, inside d_safe (5 cm).
+    let at = tip(&robot, &x[11 * n..12 * n]);
+    let obstacles = static_obstacles(blob(at + Vector3::new(0.0, 0.0, 0.1), 0.02), k);
+    let d_safe = QpConfig::default().d_safe;
+    let tol = QpConfig::default().tolerance;
+    let before = trajectory_clearance(&robot, &a, &x[..25 * n], &obstacles);
+    assert!(
+        before < d_safe - tol,
+        "expected a violation, clearance {before}"
+    );
+    let v0 = vec![0.0; n];
+    let shape = TrajectoryShape {
+        dof: n,
+        waypoints: k,
+        dt: DT,
+        q0: &a,
+        v0: &v0,
+    };
+    let costs = costs_for(&robot, &b, &obstacles, 0.08);
+    let (fixed, report) = refine(
+        &robot,
+        &costs,
+        &shape,
+        &robot.limits,
+        &obstacles,
+        &x,
+        &default_constraints(),
+        &QpConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(report.outcome, QpOutcome::Feasible, "{report:?}");
+    assert!(report.min_clearance >= d_safe - tol, "{report:?}");
+    let violation = limit_violation(&shape, &robot.limits, &fixed);
+    assert!(violation <= 1e-5, "limits violated by {violation}");
+}
+
 /// A 17-joint walker: along +y at `x`, starting at `y0` at time 0.
 fn walker(x: f64, y0: f64, seconds: f64) -> Motion {
     SynthScript {

@@ -198,6 +198,9 @@ impl Constraint for VelocityLimits {
 }
 
 /// `|q_{k+1} - 2 q_k + q_{k-1}| ≤ a_max dt²`, with `q_{-1} = q_0 - v_0 dt`.
+/// Rows up to the one centred on the first fixed waypoint (`horizon + 1`,
+/// whose only variable is `q_horizon`) keep the junction with the fixed
+/// tail within the limit, as [`super::limit_violation`] checks it.
 pub struct AccelerationLimits;
 impl Constraint for AccelerationLimits {
     fn name(&self) -> &'static str {
@@ -205,7 +208,7 @@ impl Constraint for AccelerationLimits {
     }
     fn add_rows(&self, ctx: &QpContext, b: &mut QpBuilder) {
         let s = ctx.shape;
-        for k in 0..=(ctx.horizon as i64).min(s.waypoints as i64 - 1) {
+        for k in 0..=(ctx.horizon as i64 + 1).min(s.waypoints as i64 - 1) {
             for j in 0..s.dof {
                 let lim = ctx.limits.acceleration[j] * s.dt * s.dt;
                 ctx.abs_at_most(b, j, &[(k + 1, 1.0), (k, -2.0), (k - 1, 1.0)], lim);

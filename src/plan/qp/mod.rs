@@ -103,6 +103,9 @@ impl Default for QpConfig {
     }
 }
 
+/// Limit violation (rad, rad/s, rad/s²) a refined trajectory may keep.
+const LIMIT_TOLERANCE: f64 = 1e-5;
+
 /// The QP's verdict.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 #[serde(rename_all = "snake_case", tag = "outcome", content = "reason")]
@@ -206,8 +209,10 @@ pub fn refine(
         x.clone(),
         sqp.report(
             QpOutcome::Infeasible(format!(
-                "clearance {worst:.4} m or limits still violated after {} SQP steps",
-                config.max_steps
+                "after {} SQP steps: clearance {worst:.4} m (needs {:.4}), limit violation {:.2e} (allowed {LIMIT_TOLERANCE:.0e})",
+                config.max_steps,
+                config.d_safe - config.tolerance,
+                limit_violation(shape, limits, &x),
             )),
             config.max_steps,
             &tally,
@@ -355,7 +360,7 @@ impl Sqp<'_> {
             *states = waypoint_states(self.robot, shape.q0, x);
         }
         if self.clearance_of(states) >= config.d_safe - config.tolerance
-            && limit_violation(shape, self.limits, x) <= 1e-5
+            && limit_violation(shape, self.limits, x) <= LIMIT_TOLERANCE
         {
             return Ok(Some(QpOutcome::Feasible));
         }
