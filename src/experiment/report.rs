@@ -1,7 +1,8 @@
 //! Aggregating episode results into a report: per condition (overall and per
 //! scenario) collision rates with Wilson 95% intervals, a paired comparison
-//! against `none` by McNemar's exact test, clearance and task time; written
-//! as JSON, CSV and markdown.
+//! against `none` by McNemar's exact test, clearance and task time, and the
+//! λ sweep beside `none`, `reactive` and `bnn-oms` on the sweep's own
+//! encounters; written as JSON, CSV and markdown.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -131,6 +132,21 @@ pub struct Report {
     pub conditions: ConditionMap,
     /// Per scenario, per condition.
     pub scenarios: BTreeMap<String, ConditionMap>,
+    /// The λ sweep's labels (`bnn-oms@lambda=x`) beside the conditions of
+    /// [`SWEEP_REFERENCES`], all counted on the encounters (scenario and
+    /// seed) the sweep ran, so the sweep's points and its references rest
+    /// on the same population. Absent without a sweep, and in reports
+    /// written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<ConditionMap>,
+}
+
+/// The conditions the λ sweep is compared with in [`Report::sweep`].
+pub const SWEEP_REFERENCES: [&str; 3] = ["none", "reactive", "bnn-oms"];
+
+/// Whether `label` is a λ-sweep label (`bnn-oms@lambda=x`).
+pub fn is_sweep_label(label: &str) -> bool {
+    label.contains("lambda=")
 }
 
 /// Report order: the conditions in [`Condition::ALL`] order, then sweep
@@ -289,6 +305,28 @@ fn group(episodes: &[&EpisodeMetrics]) -> ConditionMap {
     )
 }
 
+/// The sweep's labels and [`SWEEP_REFERENCES`] on the encounters the
+/// sweep ran; `None` without a sweep.
+fn sweep(all: &[&EpisodeMetrics]) -> Option<ConditionMap> {
+    let keys: std::collections::BTreeSet<String> = all
+        .iter()
+        .filter(|e| is_sweep_label(&e.condition))
+        .map(|e| encounter_key(e))
+        .collect();
+    if keys.is_empty() {
+        return None;
+    }
+    let mine: Vec<&EpisodeMetrics> = all
+        .iter()
+        .copied()
+        .filter(|e| {
+            (is_sweep_label(&e.condition) || SWEEP_REFERENCES.contains(&e.condition.as_str()))
+                && keys.contains(&encounter_key(e))
+        })
+        .collect();
+    Some(group(&mine))
+}
+
 impl Report {
     /// Aggregates episode results.
     pub fn from_episodes(episodes: &[EpisodeMetrics]) -> Report {
@@ -306,6 +344,7 @@ impl Report {
             episodes: episodes.len(),
             conditions: group(&all),
             scenarios,
+            sweep: sweep(&all),
         }
     }
 
@@ -315,6 +354,23 @@ impl Report {
         let _ = writeln!(s, "# Results ({} episodes)\n", self.episodes);
         let _ = writeln!(s, "## All scenarios\n");
         s.push_str(&table(&self.conditions));
+        if let Some(sweep) = &self.sweep {
+            let n = sweep
+                .0
+                .iter()
+                .filter(|(k, _)| is_sweep_label(k))
+                .map(|(_, v)| v.distinct_episodes)
+                .max()
+                .unwrap_or(0);
+            let _ = writeln!(s, "\n## λ sweep (same encounters)\n");
+            let _ = writeln!(
+                s,
+                "The sweep beside {} on the encounters (scenarios and seeds) the sweep ran: \
+                 {n} distinct episodes per sweep point.\n",
+                SWEEP_REFERENCES.join(", ")
+            );
+            s.push_str(&table(sweep));
+        }
         for (name, c) in &self.scenarios {
             let _ = writeln!(s, "\n## {name}\n");
             s.push_str(&table(c));

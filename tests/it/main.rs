@@ -13,6 +13,7 @@ mod h36m_malformed;
 mod layers;
 mod number_sweep;
 mod plan;
+mod plots;
 mod predict_fmp;
 mod predict_model_file;
 mod predict_training;
