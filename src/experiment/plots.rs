@@ -215,10 +215,30 @@ fn distinct(s: &ConditionSummary) -> usize {
     }
 }
 
+/// Whether the report classed its contacts (reports written before the
+/// ISO/TS 15066 classes have contacts but no classes, and no unsafe-contact
+/// rate to show).
+fn classes_recorded(c: &ConditionMap) -> bool {
+    c.0.iter()
+        .all(|(_, s)| s.collisions == 0 || total(&s.contacts_by_class) > 0)
+}
+
+/// An axis number without a negative zero.
+fn tick(v: f64, decimals: usize) -> String {
+    let v = if v.abs() < 1e-9 { 0.0 } else { v };
+    format!("{v:.decimals$}")
+}
+
 /// Row labels: the condition and its distinct episodes.
 fn row_labels(c: &ConditionMap) -> Vec<String> {
     c.0.iter()
-        .map(|(k, s)| format!("{k} (n={})", distinct(s)))
+        .map(|(k, s)| {
+            if s.distinct_episodes > 0 {
+                format!("{k} (n={})", s.distinct_episodes)
+            } else {
+                format!("{k} ({} episodes)", s.episodes)
+            }
+        })
         .collect()
 }
 
@@ -276,7 +296,9 @@ where
     for (key, label) in keys {
         match *key {
             Key::Square(c) => {
-                strip.draw(&Rectangle::new([(x, y - 7), (x + 14, y + 7)], c.filled()))?
+                let r = [(x, y - 7), (x + 14, y + 7)];
+                strip.draw(&Rectangle::new(r, c.filled()))?;
+                strip.draw(&Rectangle::new(r, RGBColor(150, 150, 150).stroke_width(1)))?
             }
             Key::Dot(c) => strip.draw(&Circle::new((x + 7, y), 5, c.filled()))?,
             Key::Line(c) => strip.draw(&PathElement::new(
@@ -332,17 +354,23 @@ where
 {
     let n = c.0.len();
     let labels = row_labels(c);
-    let area = header(
-        root,
-        "Contact rates per condition (Wilson 95% intervals; n = distinct episodes)",
-        &[
+    let classed = classes_recorded(c);
+    let title = if classed {
+        "Contact rates per condition (Wilson 95% intervals; n = distinct episodes)"
+    } else {
+        "Contact rate per condition (Wilson 95% intervals; this report has no contact classes)"
+    };
+    let mut keys = vec![(Key::Square(ANY), "any robot-human contact")];
+    if classed {
+        keys.insert(
+            0,
             (
                 Key::Square(UNSAFE),
                 "unsafe contact (ISO/TS 15066 PFL violation)",
             ),
-            (Key::Square(ANY), "any robot-human contact"),
-        ],
-    )?;
+        );
+    }
+    let area = header(root, title, &keys)?;
     let mut chart = ChartBuilder::on(&area)
         .margin(12)
         .margin_right(24)
@@ -353,10 +381,16 @@ where
         .configure_mesh()
         .y_label_formatter(&|y| row_label(&labels, *y))
         .label_style(("sans-serif", 15))
+        .x_label_formatter(&|v| tick(*v, 1))
+        .x_max_light_lines(2)
         .x_desc("fraction of distinct episodes")
         .disable_y_mesh()
         .draw()?;
-    let bars = [(18, UNSAFE, true), (-18, ANY, false)];
+    let bars = if classed {
+        vec![(18, UNSAFE, true), (-18, ANY, false)]
+    } else {
+        vec![(0, ANY, false)]
+    };
     for (dy, colour, is_unsafe) in bars {
         let rate = |s: &ConditionSummary| {
             if is_unsafe {
@@ -415,6 +449,8 @@ where
         .configure_mesh()
         .y_label_formatter(&|y| row_label(&labels, *y))
         .label_style(("sans-serif", 15))
+        .x_label_formatter(&|v| tick(*v, 2))
+        .x_max_light_lines(2)
         .x_desc("minimum clearance over the episode (m; below 0: contact)")
         .disable_y_mesh()
         .draw()?;
@@ -481,6 +517,8 @@ where
         .configure_mesh()
         .y_label_formatter(&|y| row_label(&labels, *y))
         .label_style(("sans-serif", 15))
+        .x_label_formatter(&|v| tick(*v, 0))
+        .x_max_light_lines(2)
         .x_desc("contact events (label: still / ok / violation)")
         .disable_y_mesh()
         .draw()?;
@@ -529,6 +567,7 @@ where
                 "contacts, no violation",
             ),
             (Key::Square(UNSAFE), "darker: larger share of violations"),
+            (Key::Square(WHITE), "blank: no contact"),
         ],
     )?;
     let (w, h) = area.dim_in_pixel();
@@ -586,6 +625,17 @@ where
     Ok(())
 }
 
+/// The colour of sweep point `i` of `n`: light to dark blue with λ.
+fn sweep_shade(i: usize, n: usize) -> RGBColor {
+    let t = if n > 1 {
+        i as f64 / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let mix = |a: u8, b: u8| (a as f64 + t * (b as f64 - a as f64)).round() as u8;
+    RGBColor(mix(120, 15), mix(175, 45), mix(235, 120))
+}
+
 /// One point of the λ-sweep plot: label, task time, rate and its interval.
 type SweepPoint<'a> = (&'a str, f64, f64, f64, f64);
 
@@ -605,17 +655,30 @@ where
         "λ sweep beside {} on the sweep's encounters: n = {n_text} distinct episodes per condition",
         SWEEP_REFERENCES.join(", ")
     );
-    let area = header(
-        root,
-        &title,
-        &[
-            (Key::Dot(ANY), "bnn-oms λ sweep (label: λ)"),
-            (Key::Triangle(NONE_C), "none"),
-            (Key::Cross(REACTIVE_C), "reactive"),
-            (Key::Square(OMS_C), "bnn-oms"),
-            (Key::Line(BLACK), "Wilson 95% interval"),
-        ],
-    )?;
+    let lambdas: Vec<(&str, String)> = sweep
+        .0
+        .iter()
+        .filter(|(k, _)| is_sweep_label(k))
+        .map(|(k, _)| {
+            let l = k.split("lambda=").nth(1).unwrap_or(k);
+            (k.as_str(), format!("bnn-oms λ={l}"))
+        })
+        .collect();
+    let shade = |k: &str| {
+        let i = lambdas.iter().position(|(l, _)| *l == k).unwrap_or(0);
+        sweep_shade(i, lambdas.len())
+    };
+    let mut keys: Vec<(Key, &str)> = lambdas
+        .iter()
+        .map(|(k, name)| (Key::Dot(shade(k)), name.as_str()))
+        .collect();
+    keys.extend([
+        (Key::Triangle(NONE_C), "none"),
+        (Key::Cross(REACTIVE_C), "reactive"),
+        (Key::Square(OMS_C), "bnn-oms"),
+        (Key::Line(BLACK), "Wilson 95% interval"),
+    ]);
+    let area = header(root, &title, &keys)?;
     let tmin = sweep
         .0
         .iter()
@@ -665,6 +728,7 @@ where
         chart
             .configure_mesh()
             .label_style(("sans-serif", 14))
+            .max_light_lines(2)
             .x_desc("mean task time (s)")
             .y_desc("fraction of distinct episodes")
             .draw()?;
@@ -688,16 +752,13 @@ where
             swept.iter().map(|p| (p.1, p.2)),
             ANY.stroke_width(2),
         ))?;
-        for (k, p) in swept.iter().enumerate() {
-            let lambda = p.0.split("lambda=").nth(1).unwrap_or(p.0);
-            // Staggered labels: sweep points often coincide.
-            let dy = -16 + 14 * (k % 3) as i32;
-            chart.draw_series(std::iter::once(
-                EmptyElement::at((p.1, p.2))
-                    + Circle::new((0, 0), 5, ANY.filled())
-                    + Text::new(format!("λ={lambda}"), (9, dy), font(13)),
-            ))?;
-        }
+        // Shades name the sweep's points in the legend: they often coincide,
+        // so labels beside them would overlap.
+        chart.draw_series(
+            swept
+                .iter()
+                .map(|p| Circle::new((p.1, p.2), 6, shade(p.0).filled())),
+        )?;
         for p in points.iter().filter(|p| !is_sweep_label(p.0)) {
             let at = (p.1, p.2);
             let label = Text::new(

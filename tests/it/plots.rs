@@ -282,6 +282,11 @@ fn write_plots_draws_all_five() {
     }
     let other = tempfile::tempdir().unwrap();
     let files = write_plots(&plain, other.path()).unwrap();
+    // Contacts without classes (a report from before them): no unsafe bars
+    // that would read as zero.
+    let old = std::fs::read_to_string(other.path().join("collision_rate.svg")).unwrap();
+    assert!(old.contains("this report has no contact classes"));
+    assert!(!old.contains("PFL violation"));
     let stems: Vec<String> = files
         .iter()
         .map(|f| f.file_stem().unwrap().to_string_lossy().into_owned())
