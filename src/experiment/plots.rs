@@ -719,12 +719,13 @@ where
             .collect();
         let ymax = points.iter().map(|p| p.4).fold(0.0f64, f64::max);
         let ymax = (ymax * 1.15 + 0.05).min(1.05);
+        // A little below 0 so that points at 0 are not cut by the axis.
         let mut chart = ChartBuilder::on(panel)
             .caption(name, ("sans-serif", 17))
             .margin(14)
             .x_label_area_size(46)
             .y_label_area_size(56)
-            .build_cartesian_2d((tmin - pad)..(tmax + pad), 0f64..ymax)?;
+            .build_cartesian_2d((tmin - pad)..(tmax + pad), (-0.03 * ymax)..ymax)?;
         chart
             .configure_mesh()
             .label_style(("sans-serif", 14))
