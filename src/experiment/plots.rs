@@ -383,7 +383,11 @@ where
         .label_style(("sans-serif", 15))
         .x_label_formatter(&|v| tick(*v, 1))
         .x_max_light_lines(2)
-        .x_desc("fraction of distinct episodes")
+        .x_desc(if c.0.iter().any(|(_, s)| s.distinct_episodes > 0) {
+            "fraction of distinct episodes"
+        } else {
+            "fraction of episodes"
+        })
         .disable_y_mesh()
         .draw()?;
     let bars = if classed {
