@@ -67,6 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         predicted: 50,
         samples: 1,
         seed: 0,
+        sensor: Default::default(),
     };
     let mine = DampedVelocity { half_life_s: 0.4 };
     for predictor in [&mine as &dyn Predictor, &ZeroVelocity] {

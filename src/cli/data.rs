@@ -44,10 +44,7 @@ impl SensorArgs {
     /// The sensor model, or why the flags make none.
     pub fn model(&self) -> Result<SensorModel> {
         if !(self.noise_m >= 0.0 && self.noise_m < 1.0) {
-            bail!(
-                "--noise-m {}: expected metres in [0, 1)",
-                self.noise_m
-            );
+            bail!("--noise-m {}: expected metres in [0, 1)", self.noise_m);
         }
         Ok(SensorModel {
             noise_m: self.noise_m,

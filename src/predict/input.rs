@@ -202,14 +202,13 @@ fn kalman_ca_smooth(observed: &Motion, sigma_m: f64, q: f64) -> Motion {
     let (f, qm) = model(q);
     let r = sigma_m * sigma_m;
     let mut positions = observed.positions().to_vec();
-    for j in 0..joints {
-        for c in 0..3 {
-            let z: Vec<f64> = (0..frames)
-                .map(|t| observed.positions()[t * joints + j][c])
-                .collect();
-            for (t, v) in smooth_series(&z, r, &f, &qm).into_iter().enumerate() {
-                positions[t * joints + j][c] = v;
-            }
+    let coordinates = (0..joints).flat_map(|j| (0..3).map(move |c| (j, c)));
+    for (j, c) in coordinates {
+        let z: Vec<f64> = (0..frames)
+            .map(|t| observed.positions()[t * joints + j][c])
+            .collect();
+        for (t, v) in smooth_series(&z, r, &f, &qm).into_iter().enumerate() {
+            positions[t * joints + j][c] = v;
         }
     }
     Motion::new(joints, positions)

@@ -112,9 +112,18 @@ pub const ROOT_TRAVEL_FLOOR_M: f64 = 0.3;
 fn mean_root_travel_sq(roots: &[Motion]) -> f64 {
     let n = roots.len() as f64;
     let frames = roots[0].frames();
-    let mean = |t: usize| roots.iter().map(|r| r.positions()[t]).sum::<nalgebra::Vector3<f64>>() / n;
+    let mean = |t: usize| {
+        roots
+            .iter()
+            .map(|r| r.positions()[t])
+            .sum::<nalgebra::Vector3<f64>>()
+            / n
+    };
     let first = mean(0);
-    (0..frames).map(|t| (mean(t) - first).norm_squared()).sum::<f64>() / frames.max(1) as f64
+    (0..frames)
+        .map(|t| (mean(t) - first).norm_squared())
+        .sum::<f64>()
+        / frames.max(1) as f64
 }
 
 /// How D(x_p) is reduced to the one number the threshold is compared with.

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::eval::{EvalError, window_seed};
-use super::oms::{self, OmsConfig};
 use super::input::SensorModel;
+use super::oms::{self, OmsConfig};
 use super::umd::UmdReduction;
 use super::{PredictRequest, Predictor, umd};
 use crate::motion::protocol::Protocol;

@@ -44,6 +44,7 @@ fn zero_velocity_matches_the_numpy_reference() {
             predicted: DEFAULT_PREDICTED,
             samples: 1,
             seed: 0,
+            sensor: Default::default(),
         };
         let report = evaluate(&data, &ZeroVelocity, &config).unwrap();
         let label = format!("{protocol} J{} {frame}", joints.len());
