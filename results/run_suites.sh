@@ -8,6 +8,7 @@ OUT=${SUITE_OUT:-/tmp/safehri-suites}
 for arm in ${ARMS:-panda ur5e}; do
   for group in crossing beside unlike; do
     $B suite scenarios/h36m/$arm-$group.toml --jobs ${JOBS:-2} --out $OUT/$arm-$group
+    $B report $OUT/$arm-$group --out ${REPORT_OUT:-results/suites}/$arm-$group
   done
   $B merge --out $OUT/$arm $OUT/$arm-crossing $OUT/$arm-beside $OUT/$arm-unlike
   $B report $OUT/$arm --out ${REPORT_OUT:-results/suites}/$arm

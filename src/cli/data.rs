@@ -28,7 +28,7 @@ pub struct DataArgs {
 pub struct SensorArgs {
     /// Gaussian position noise (m) on every observed joint and frame, as a
     /// scenario's `sensing.position_noise_m` (the future is left clean).
-    #[arg(long = "noise-m", default_value_t = 0.0)]
+    #[arg(long = "noise-m", default_value_t = 0.0, allow_hyphen_values = true)]
     pub noise_m: f64,
     /// Seed of that noise (each window derives its own).
     #[arg(long, default_value_t = 0)]

@@ -264,6 +264,12 @@ pub fn calibrate(
     cfg: &CalibrateConfig,
 ) -> Result<(UmdCalibration, Vec<f64>), super::eval::EvalError> {
     use rayon::prelude::*;
+    if cfg.samples < 2 {
+        return Err(super::eval::EvalError::Config(format!(
+            "calibrate: D(x_p) is the variance over MC-dropout samples: {} sample(s) give D = 0 and a threshold of 0, which would reject every observation; use --samples 2 or more (64 by default)",
+            cfg.samples
+        )));
+    }
     let (seqs, _missing) =
         super::fmp::data::load_sequences(source, &cfg.subjects, &cfg.actions, cfg.frame)?;
     let all = super::fmp::data::windows(&seqs, cfg.observed + cfg.predicted, cfg.stride);
@@ -283,12 +289,6 @@ pub fn calibrate(
     } else {
         all
     };
-    if cfg.samples < 2 {
-        return Err(super::eval::EvalError::Config(format!(
-            "calibrate: D(x_p) is the variance over MC-dropout samples: {} sample(s) give D = 0 and a threshold of 0, which would reject every observation; use --samples 2 or more (64 by default)",
-            cfg.samples
-        )));
-    }
     let parts: Vec<(f64, f64)> = refs
         .par_iter()
         .enumerate()
@@ -382,6 +382,57 @@ mod tests {
         let b = Motion::new(1, vec![Vector3::new(2.0, 0.0, 0.0)]);
         assert!((epistemic_variance(&[a.clone(), b]) - 1.0).abs() < 1e-12);
         assert_eq!(epistemic_variance(&[a.clone(), a]), 0.0);
+    }
+
+    /// `frames` frames of two joints: the root at `root(t)`, the other
+    /// joint 0.5 m above it plus `lift`.
+    fn person(frames: usize, root: impl Fn(usize) -> Vector3<f64>, lift: f64) -> Motion {
+        let positions = (0..frames)
+            .flat_map(|t| [root(t), root(t) + Vector3::new(0.0, 0.0, 0.5 + lift)])
+            .collect();
+        Motion::new(2, positions)
+    }
+
+    #[test]
+    fn the_root_relative_parts_separate_pose_from_path() {
+        // Two futures of one pose shifted sideways by 0.2 m: no pose
+        // variance, all of it in the root.
+        let a = person(10, |_| Vector3::zeros(), 0.0);
+        let b = person(10, |_| Vector3::new(0.0, 0.2, 0.0), 0.0);
+        let (pose, root) = pose_and_root_variance(&[a, b]);
+        assert!(pose.abs() < 1e-15, "{pose}");
+        // Variance 0.01 m² over a path that does not travel: 0.01 / 0.3².
+        let floor = ROOT_TRAVEL_FLOOR_M * ROOT_TRAVEL_FLOOR_M;
+        assert!((root - 0.01 / floor).abs() < 1e-12, "{root}");
+        // The same spread on a 2 s walk at 1.2 m/s counts for less.
+        let walk = |dy: f64| move |t: usize| Vector3::new(1.2 * t as f64 / 25.0, dy, 0.0);
+        let (_, walking) =
+            pose_and_root_variance(&[person(50, walk(0.0), 0.0), person(50, walk(0.2), 0.0)]);
+        assert!(walking < 0.5 * root, "{walking} against {root}");
+        // Two poses on one path: all pose variance.
+        let (pose, root) = pose_and_root_variance(&[
+            person(10, |_| Vector3::zeros(), 0.0),
+            person(10, |_| Vector3::zeros(), 0.2),
+        ]);
+        assert!(
+            (pose - 0.01 / 1.0).abs() < 1e-12 && root == 0.0,
+            "{pose} {root}"
+        );
+        // The reduction adds the parts over their scales.
+        let p = Prediction {
+            samples: vec![
+                person(10, |_| Vector3::zeros(), 0.0),
+                person(10, |_| Vector3::new(0.0, 0.2, 0.0), 0.2),
+            ],
+            sigma: None,
+        };
+        let (pose, root) = pose_and_root_variance(&p.samples);
+        let r = UmdReduction::RootRelative {
+            pose_scale_m2: 0.5,
+            root_scale_m2: 4.0,
+        };
+        assert!((r.score(&p) - (pose / 0.5 + root / 4.0)).abs() < 1e-12);
+        assert_eq!(UmdReduction::Global.score(&p), prediction_variance(&p));
     }
 
     #[test]

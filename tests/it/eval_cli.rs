@@ -89,6 +89,49 @@ fn constant_velocity_beats_zero_velocity_on_synthetic_walking_at_80ms() {
 }
 
 #[test]
+fn noise_hurts_constant_velocity_and_the_filter_wins_most_of_it_back() {
+    let mean_at_400 = |extra: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        let json = dir.path().join("cv.json");
+        let out = safehri()
+            .args([
+                "eval",
+                "--synthetic",
+                "--frame",
+                "global",
+                "--predictor",
+                "constant-velocity",
+                "--horizons-ms",
+                "400",
+                "--json",
+            ])
+            .arg(&json)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        v["mean"][0].as_f64().unwrap()
+    };
+    let clean = mean_at_400(&[]);
+    let raw = mean_at_400(&["--noise-m", "0.01", "--filter", "none"]);
+    let filtered = mean_at_400(&["--noise-m", "0.01"]);
+    assert!(raw > 1.5 * clean, "noise: {raw} against {clean}");
+    assert!(
+        filtered < raw - 0.5 * (raw - clean),
+        "filter: {filtered}, raw {raw}, clean {clean}"
+    );
+    // Another noise seed, another draw.
+    let other = mean_at_400(&["--noise-m", "0.01", "--filter", "none", "--noise-seed", "5"]);
+    assert_ne!(other, raw);
+}
+
+#[test]
 fn bad_flags_fail_with_a_clear_message() {
     for (args, expected) in [
         (
@@ -114,6 +157,43 @@ fn bad_flags_fail_with_a_clear_message() {
         (
             vec!["eval", "--synthetic", "--predictor", "/no/model"],
             "/no/model: no such predictor",
+        ),
+        (
+            vec!["eval", "--synthetic", "--noise-m", "-0.01"],
+            "--noise-m -0.01: expected metres in [0, 1)",
+        ),
+        (
+            vec!["eval", "--synthetic", "--noise-m", "inf"],
+            "--noise-m inf: expected metres in [0, 1)",
+        ),
+        (
+            vec!["eval", "--synthetic", "--filter", "median"],
+            "unknown observation filter 'median'",
+        ),
+        (
+            vec![
+                "calibrate",
+                "--synthetic",
+                "--predictor",
+                "models/fmp-default",
+                "--samples",
+                "1",
+            ],
+            "use --samples 2 or more",
+        ),
+        (
+            vec![
+                "eval",
+                "--synthetic",
+                "--predictor",
+                "models/fmp-default",
+                "--umd",
+                "--predicted",
+                "40",
+                "--horizons-ms",
+                "400",
+            ],
+            "calibrated over 50 predicted frames",
         ),
     ] {
         let out = safehri().args(&args).output().unwrap();

@@ -196,6 +196,51 @@ fn the_paper_method_needs_a_calibrated_model() {
 }
 
 #[test]
+fn a_umd_calibrated_over_another_horizon_is_refused() {
+    let mut spec = demo(1.0);
+    // fmp-default's threshold is a mean over 50 predicted frames.
+    spec.planner.waypoints = 40;
+    let err = setup_error(&spec, Condition::BnnOms);
+    assert!(matches!(err, RunError::Model { .. }), "{err:?}");
+    let err = err.to_string();
+    assert!(
+        err.contains("calibrated over 50 predicted frames")
+            && err.contains("planner.waypoints = 40"),
+        "{err}"
+    );
+    // Conditions without the UMD run at that horizon.
+    episode(&spec, Condition::BnnMean, 1, &EpisodeOptions::default());
+}
+
+#[test]
+fn the_observation_filter_is_the_scenarios_choice() {
+    use safehri::predict::input::ObservationFilter;
+    // Constant velocity extrapolates the last observed velocity: unfiltered
+    // noise moves its plans, so the two episodes differ.
+    let mut raw = demo(3.0);
+    raw.sensing.filter = ObservationFilter::None;
+    let filtered = demo(3.0);
+    assert_eq!(filtered.sensing.filter, ObservationFilter::KalmanCa);
+    let options = EpisodeOptions::default();
+    let a = episode(&raw, Condition::ConstantVelocity, 1, &options);
+    let b = episode(&filtered, Condition::ConstantVelocity, 1, &options);
+    assert_ne!(a.path_length_m, b.path_length_m);
+    // Without noise the filter has nothing to do: identical episodes.
+    let (mut clean_raw, mut clean) = (raw.clone(), filtered.clone());
+    clean_raw.sensing.position_noise_m = 0.0;
+    clean.sensing.position_noise_m = 0.0;
+    assert_eq!(
+        deterministic_part(&episode(
+            &clean_raw,
+            Condition::ConstantVelocity,
+            1,
+            &options
+        )),
+        deterministic_part(&episode(&clean, Condition::ConstantVelocity, 1, &options))
+    );
+}
+
+#[test]
 fn run_writes_the_documented_json() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = dir.path().join("short.toml");
