@@ -181,6 +181,21 @@ impl HumanForecast {
         })
     }
 
+    /// The forecast from its frame `lag` on: frame `lag − 1` becomes the
+    /// current pose and T* shrinks by `lag` (a forecast made from an
+    /// observation `lag` frames old, re-indexed from now). `lag` must leave
+    /// at least one frame.
+    pub fn advanced(mut self, lag: usize) -> Self {
+        if lag == 0 || lag >= self.poses.len() {
+            return self;
+        }
+        self.current = self.poses[lag - 1];
+        self.poses.drain(..lag);
+        self.sigma.drain(..lag);
+        self.trusted = self.trusted.saturating_sub(lag);
+        self
+    }
+
     /// The last pose of an observation (17 or 32 joints).
     pub fn last_pose(observed: &Motion) -> Result<[Point3<f64>; 17], PlanError> {
         let obs = to_j17("observation", observed)?;

@@ -64,6 +64,28 @@ impl Prediction {
         self.samples.is_empty()
     }
 
+    /// The prediction from its frame `lag` on (the first `lag` frames of
+    /// every sample and σ dropped): a forecast made from an observation
+    /// `lag` frames old, re-indexed from now.
+    pub fn advance(&self, lag: usize) -> Prediction {
+        if lag == 0 {
+            return self.clone();
+        }
+        let cut = |m: &Motion| {
+            let skip = (lag * m.joints()).min(m.positions().len());
+            Motion::new(m.joints(), m.positions()[skip..].to_vec())
+        };
+        Prediction {
+            samples: self.samples.iter().map(cut).collect(),
+            sigma: self.sigma.as_ref().map(|all| {
+                all.iter()
+                    .zip(&self.samples)
+                    .map(|(s, m)| s[(lag * m.joints()).min(s.len())..].to_vec())
+                    .collect()
+            }),
+        }
+    }
+
     /// The mean of the samples, joint by joint and frame by frame.
     ///
     /// # Panics

@@ -168,6 +168,7 @@ pub fn fallback_forecasts(
     fallback: Fallback,
     observed: Option<&Motion>,
     frames: usize,
+    lag: usize,
 ) -> Result<Vec<HumanForecast>, PlanError> {
     let Some(observed) = observed else {
         return Ok(Vec::new());
@@ -177,7 +178,9 @@ pub fn fallback_forecasts(
         Fallback::SlowDown { .. } | Fallback::ReactiveInflated { .. } => {
             vec![current_pose(observed, frames)?]
         }
-        Fallback::ConstantVelocity { .. } => vec![baseline(&ConstantVelocity, observed, frames)?],
+        Fallback::ConstantVelocity { .. } => {
+            vec![baseline(&ConstantVelocity, observed, frames, lag)?]
+        }
     })
 }
 
@@ -185,14 +188,16 @@ fn current_pose(observed: &Motion, frames: usize) -> Result<HumanForecast, PlanE
     HumanForecast::holding(HumanForecast::last_pose(observed)?, frames)
 }
 
-/// A model-free predictor's forecast as obstacles.
+/// A model-free predictor's forecast as obstacles, from an observation
+/// `lag` frames old.
 fn baseline(
     predictor: &dyn Predictor,
     observed: &Motion,
     frames: usize,
+    lag: usize,
 ) -> Result<HumanForecast, PlanError> {
     let request = PredictRequest {
-        frames,
+        frames: frames + lag,
         samples: 1,
         seed: 0,
     };
@@ -202,7 +207,7 @@ fn baseline(
             what: "observation",
             problem: e.to_string(),
         })?;
-    HumanForecast::from_motion(observed, &prediction.samples[0])
+    Ok(HumanForecast::from_motion(observed, &prediction.samples[0])?.advanced(lag))
 }
 
 /// A condition ready to forecast: its recipe with the predictor and the
@@ -215,6 +220,10 @@ pub struct Forecaster {
     selector: Option<Selector>,
     frames: usize,
     fallback: Fallback,
+    /// Frames between the observation's last frame and now (the sensing
+    /// latency): predictors forecast this many frames more and the forecast
+    /// is re-indexed from now.
+    lag: usize,
 }
 
 /// What a condition made of one observation.
@@ -266,7 +275,18 @@ impl Forecaster {
             selector,
             frames,
             fallback,
+            lag: 0,
         }
+    }
+
+    /// The forecaster for observations `lag` frames old (a sensing latency
+    /// of `lag / 25` s): every forecast is made `lag` frames longer and
+    /// re-indexed from now, so obstacles stand where the person will be,
+    /// not where they were. The oracle's true future is indexed from now
+    /// already; a held current pose has no motion to shift.
+    pub fn with_latency_frames(mut self, lag: usize) -> Self {
+        self.lag = lag;
+        self
     }
 
     /// The condition.
@@ -303,8 +323,12 @@ impl Forecaster {
         let forecast: Result<HumanForecast, NoForecast> = match self.recipe.source {
             ForecastSource::Blind => return Ok(out),
             ForecastSource::CurrentPose => current_pose(obs, k).map_err(failed),
-            ForecastSource::ZeroVelocity => baseline(&ZeroVelocity, obs, k).map_err(failed),
-            ForecastSource::ConstantVelocity => baseline(&ConstantVelocity, obs, k).map_err(failed),
+            ForecastSource::ZeroVelocity => {
+                baseline(&ZeroVelocity, obs, k, self.lag).map_err(failed)
+            }
+            ForecastSource::ConstantVelocity => {
+                baseline(&ConstantVelocity, obs, k, self.lag).map_err(failed)
+            }
             ForecastSource::Truth => HumanForecast::from_motion(obs, &truth(k)).map_err(failed),
             ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
                 let start = Instant::now();
@@ -313,14 +337,19 @@ impl Forecaster {
                 if let Some(sel) = selection {
                     out.t_star_s = sel.pick.trustworthy_frames as f64 / FPS;
                 }
-                let f = self.learned_obstacles(obs, &prediction, selection);
-                out.prediction = Some(prediction);
+                let f = self
+                    .learned_obstacles(obs, &prediction, selection)
+                    .map(|f| f.advanced(self.lag));
+                out.prediction = Some(match self.lag {
+                    0 => prediction,
+                    lag => prediction.advance(lag),
+                });
                 out.selection = selection;
                 f
             }
         };
         out.input.forecasts = forecast.map(|f| vec![f]);
-        out.input.fallback = fallback_forecasts(self.fallback, Some(obs), k);
+        out.input.fallback = fallback_forecasts(self.fallback, Some(obs), k, self.lag);
         Ok(out)
     }
 
@@ -338,21 +367,28 @@ impl Forecaster {
             _ => self.samples,
         };
         let request = PredictRequest {
-            frames: self.frames,
+            frames: self.frames + self.lag,
             samples,
             seed,
         };
         let prediction = model.predict(obs, &request)?;
+        // The UMD and OMS judge the frames from now on, the horizon they
+        // were calibrated over.
         let selection = match (self.recipe.obstacles, &self.selector) {
             (ObstacleRule::GatedOmsSample, Some(selector)) => {
-                Some(selector.select(&prediction).ok_or(ForecastError::NoSigma)?)
+                let from_now = match self.lag {
+                    0 => selector.select(&prediction),
+                    lag => selector.select(&prediction.advance(lag)),
+                };
+                Some(from_now.ok_or(ForecastError::NoSigma)?)
             }
             _ => None,
         };
         Ok((prediction, selection))
     }
 
-    /// A learned prediction as obstacles, by the recipe's rule.
+    /// A learned prediction as obstacles, by the recipe's rule (over all of
+    /// its frames: the caller re-indexes it from now).
     fn learned_obstacles(
         &self,
         obs: &Motion,
@@ -405,7 +441,7 @@ impl Forecaster {
                     obs,
                     prediction,
                     sel.pick.index,
-                    sel.pick.trustworthy_frames,
+                    sel.pick.trustworthy_frames + self.lag,
                 )
                 .map_err(failed)
             }

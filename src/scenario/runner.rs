@@ -24,6 +24,7 @@ use super::scene::{Arm, build_world, load_arm, load_environment, load_people};
 use super::spec::{ScenarioSpec, UmdFallback};
 use super::tally::{EpisodeEnd, EpisodeTally, ReplanTally};
 use super::task::TaskTracker;
+use crate::motion::FPS;
 use crate::plan::{
     Fallback, MotorGuard, Plan, PlanOutcome, PlanRobot, Planner, PlannerConfig, QpOutcome,
     RobotState,
@@ -407,5 +408,12 @@ fn forecaster(
         selector,
         spec.planner.waypoints,
         fallback,
-    ))
+    )
+    .with_latency_frames(latency_frames(spec.sensing.latency_s)))
+}
+
+/// The sensing latency in whole frames at 25 fps (rounded: forecasts are
+/// frame-indexed).
+fn latency_frames(latency_s: f64) -> usize {
+    (latency_s * FPS).round() as usize
 }

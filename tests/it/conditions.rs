@@ -165,3 +165,66 @@ pub(crate) fn condition_input(
         .unwrap_or_else(|e| panic!("{condition}: {e}"))
         .input
 }
+
+/// A person of 17 joints walking along +x at `speed` m/s: 48 observed
+/// frames ending at time `end_s` (frame k at `end_s − (47 − k) / 25`).
+fn walker(speed: f64, end_s: f64) -> Motion {
+    let positions = (0..48)
+        .flat_map(|k| {
+            let t = end_s - (47 - k) as f64 / 25.0;
+            (0..17).map(move |j| Vector3::new(1.0 + speed * t, 0.1 * j as f64, 1.0))
+        })
+        .collect();
+    Motion::new(17, positions)
+}
+
+#[test]
+fn a_latency_is_compensated_by_forecasting_from_the_observations_time() {
+    // Observed 0.2 s late (5 frames): the sensor's last frame is at −0.2 s.
+    let observed = walker(1.0, -0.2);
+    for (condition, model) in [
+        (Condition::ConstantVelocity, None),
+        (
+            Condition::BnnMean,
+            // A model that continues at 1 m/s from the last observed frame.
+            Some(Arc::new(Fixed(Prediction::deterministic(Motion::new(
+                17,
+                (1..=55)
+                    .flat_map(|k| {
+                        let t = -0.2 + k as f64 / 25.0;
+                        (0..17).map(move |j| Vector3::new(1.0 + t, 0.1 * j as f64, 1.0))
+                    })
+                    .collect(),
+            )))) as Arc<dyn Predictor>),
+        ),
+    ] {
+        let forecast = |lag: usize| {
+            let f = Forecaster::new(condition, model.clone(), 1, None, 50, Fallback::default())
+                .with_latency_frames(lag);
+            let out = f
+                .forecast(Some(&observed), |_| observed.clone(), 0)
+                .unwrap();
+            out.input.forecasts.unwrap().remove(0)
+        };
+        // Compensated: frame f of the forecast is at (f + 1) / 25 s from now,
+        // where the person is at x = 1 + (f + 1) / 25; the current pose is
+        // where the person is now.
+        let now = forecast(5);
+        assert_eq!(now.poses.len(), 50, "{condition}");
+        for (f, pose) in now.poses.iter().enumerate() {
+            let x = 1.0 + (f + 1) as f64 / 25.0;
+            assert!(
+                (pose[0].x - x).abs() < 1e-9,
+                "{condition} frame {f}: {}",
+                pose[0].x
+            );
+        }
+        assert!((now.current[0].x - 1.0).abs() < 1e-9, "{condition}");
+        // Uncompensated, the obstacles lag 0.2 s (0.2 m) behind.
+        let late = forecast(0);
+        assert!(
+            (late.poses[0][0].x - (0.8 + 0.04)).abs() < 1e-9,
+            "{condition}"
+        );
+    }
+}
