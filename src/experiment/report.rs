@@ -90,6 +90,9 @@ pub struct ConditionSummary {
     pub vs_none: Option<McNemar>,
     /// Every episode's minimum clearance, for distributions.
     pub min_clearances_m: Vec<f64>,
+    /// The episodes' warnings, each once.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// Ordered map of condition label → summary, serialised as a JSON object.
@@ -278,6 +281,12 @@ fn summarise(all: &[&EpisodeMetrics], none: &BTreeMap<String, (bool, bool)>) -> 
             Some(mcnemar_exact(pairs))
         },
         min_clearances_m: clearances,
+        warnings: {
+            let mut w: Vec<String> = all.iter().flat_map(|e| e.warnings.clone()).collect();
+            w.sort();
+            w.dedup();
+            w
+        },
     }
 }
 
@@ -462,6 +471,16 @@ pub fn table(map: &ConditionMap) -> String {
             v.planning_ms,
             v.planning_p99_ms
         );
+    }
+    // Each warning once, with the conditions that gave it.
+    let mut warned: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    for (k, v) in &map.0 {
+        for w in &v.warnings {
+            warned.entry(w.as_str()).or_default().push(k.as_str());
+        }
+    }
+    for (w, conditions) in warned {
+        let _ = writeln!(s, "\nwarning ({}): {w}", conditions.join(", "));
     }
     s
 }

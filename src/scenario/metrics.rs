@@ -120,6 +120,10 @@ pub struct EpisodeMetrics {
     /// Every robot–human contact event, with its ISO/TS 15066 class.
     #[serde(default)]
     pub contacts: Vec<ContactRecord>,
+    /// What makes this episode's figures less meaningful than they look
+    /// (a sensor noise outside the model's calibration, ...).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     /// Whether any contact was a `pfl_violation`.
     #[serde(default)]
     pub unsafe_contact: bool,

@@ -30,6 +30,7 @@ use crate::plan::{
     RobotState,
 };
 use crate::predict::fmp::LearnedPredictor;
+use crate::predict::input::SensorModel;
 use crate::predict::oms::OmsConfig;
 use crate::predict::registry::load_learned;
 use crate::predict::{Predictor, Selector};
@@ -132,6 +133,7 @@ struct EpisodeLoop<'a> {
     ticks: u64,
     physics_per_control: u64,
     control_per_replan: u64,
+    warnings: Vec<String>,
 }
 
 impl<'a> EpisodeLoop<'a> {
@@ -174,7 +176,7 @@ impl<'a> EpisodeLoop<'a> {
         let fallback = config.fallback;
         let robot = PlanRobot::new(&arm.model, arm.base).or_run_error(Source::Planner, name)?;
         let planner = Planner::new(robot, config).or_run_error(Source::Planner, name)?;
-        let forecaster = forecaster(spec, condition, lambda, fallback, ctx)?;
+        let (forecaster, warnings) = forecaster(spec, condition, lambda, fallback, ctx)?;
         let t = &spec.timing;
         let task = TaskTracker::new(
             arm.goals.clone(),
@@ -201,6 +203,7 @@ impl<'a> EpisodeLoop<'a> {
             task,
             plan: None,
             tally: EpisodeTally::new(encounters),
+            warnings,
         })
     }
 
@@ -307,7 +310,7 @@ impl<'a> EpisodeLoop<'a> {
                 .or_run_error(Source::Recording, &self.spec.name)?;
         }
         let t = &self.spec.timing;
-        Ok(self.tally.finish(EpisodeEnd {
+        let mut metrics = self.tally.finish(EpisodeEnd {
             scenario: &self.spec.name,
             label: self.label,
             seed: self.seed,
@@ -316,7 +319,9 @@ impl<'a> EpisodeLoop<'a> {
             physics_hz: t.physics_hz,
             control_hz: t.control_hz,
             duration_s: t.duration_s,
-        }))
+        });
+        metrics.warnings = self.warnings;
+        Ok(metrics)
     }
 }
 
@@ -350,14 +355,15 @@ fn planner_config(spec: &ScenarioSpec, lambda: f64) -> Result<PlannerConfig, Run
 }
 
 /// The condition's forecaster, with the learned model and selector its
-/// recipe needs.
+/// recipe needs, and the warnings its setup gives.
 fn forecaster(
     spec: &ScenarioSpec,
     condition: Condition,
     lambda: f64,
     fallback: Fallback,
     ctx: &RunContext,
-) -> Result<Forecaster, RunError> {
+) -> Result<(Forecaster, Vec<String>), RunError> {
+    let mut warnings = Vec::new();
     let model_error = |problem: String| RunError::new(Source::Model, &spec.name, problem);
     let recipe = condition.recipe();
     let path = match recipe.source {
@@ -389,6 +395,9 @@ fn forecaster(
                     spec.planner.waypoints
                 )));
             }
+            if let Some(w) = calibration_warning(spec, &umd.sensor) {
+                warnings.push(w);
+            }
             Some(Selector {
                 umd_threshold: umd.threshold,
                 umd: umd.score,
@@ -401,7 +410,7 @@ fn forecaster(
         }
         _ => None,
     };
-    Ok(Forecaster::new(
+    let forecaster = Forecaster::new(
         condition,
         learned.map(|m| m as Arc<dyn Predictor>),
         spec.predictor.samples,
@@ -409,7 +418,33 @@ fn forecaster(
         spec.planner.waypoints,
         fallback,
     )
-    .with_latency_frames(latency_frames(spec.sensing.latency_s)))
+    .with_latency_frames(latency_frames(spec.sensing.latency_s));
+    Ok((forecaster, warnings))
+}
+
+/// A warning when the scenario observes people more noisily than the UMD
+/// threshold was calibrated for (noise raises D, so rejections there may
+/// say "noisy" rather than "unseen"), or through another filter.
+fn calibration_warning(spec: &ScenarioSpec, calibrated: &SensorModel) -> Option<String> {
+    let s = &spec.sensing;
+    let model = spec.predictor.model_path();
+    if s.filter != calibrated.filter {
+        return Some(format!(
+            "sensing.filter = {} but the UMD threshold of {} was calibrated with filter {}",
+            s.filter.as_str(),
+            model.display(),
+            calibrated.filter.as_str()
+        ));
+    }
+    (s.position_noise_m > calibrated.noise_m + 1e-12).then(|| {
+        format!(
+            "sensing.position_noise_m = {} m is outside the 0-{} m the UMD threshold of {} was calibrated for: its rejections may flag noise, not unseen motion (recalibrate with `safehri calibrate --noise-m {}`)",
+            s.position_noise_m,
+            calibrated.noise_m,
+            model.display(),
+            s.position_noise_m
+        )
+    })
 }
 
 /// The sensing latency in whole frames at 25 fps (rounded: forecasts are

@@ -170,6 +170,7 @@ impl EpisodeTally {
             contacts_by_class: by_class,
             worst_speed_ratio,
             contacts,
+            warnings: Vec::new(),
             encounters: self.encounters.clone(),
             goals_reached: end.task.reached(),
             goals_required: end.task.required(),

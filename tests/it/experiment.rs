@@ -57,6 +57,7 @@ impl EpisodeRunner for StandIn {
                 start_shift_s: 0.0,
             }],
             contacts: Vec::new(),
+            warnings: Vec::new(),
             unsafe_contact: collision && e.seed.is_multiple_of(2),
             robot_moving_contact: collision,
             contacts_by_class: Default::default(),

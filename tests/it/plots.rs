@@ -75,6 +75,7 @@ fn episode(
             start_shift_s: 0.0,
         }],
         contacts,
+        warnings: Vec::new(),
         unsafe_contact,
         robot_moving_contact: collision,
         contacts_by_class,

@@ -213,6 +213,39 @@ fn a_umd_calibrated_over_another_horizon_is_refused() {
 }
 
 #[test]
+fn a_noise_beyond_the_umd_calibration_is_a_warning_in_the_metrics_and_the_report() {
+    let options = EpisodeOptions::default();
+    // fmp-default was calibrated at 5 mm, as the demo observes.
+    let calibrated = episode(&demo(0.5), Condition::BnnOms, 1, &options);
+    assert!(calibrated.warnings.is_empty(), "{:?}", calibrated.warnings);
+    let mut noisy = demo(0.5);
+    noisy.sensing.position_noise_m = 0.02;
+    let m = episode(&noisy, Condition::BnnOms, 1, &options);
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(
+        m.warnings[0].contains("position_noise_m = 0.02 m")
+            && m.warnings[0].contains("0-0.005 m")
+            && m.warnings[0].contains("fmp-default"),
+        "{}",
+        m.warnings[0]
+    );
+    // Conditions without the UMD are not warned.
+    assert!(
+        episode(&noisy, Condition::BnnMean, 1, &options)
+            .warnings
+            .is_empty()
+    );
+    let report = safehri::experiment::report::Report::from_episodes(&[m]);
+    assert!(
+        report
+            .markdown()
+            .contains("warning (bnn-oms): sensing.position_noise_m"),
+        "{}",
+        report.markdown()
+    );
+}
+
+#[test]
 fn the_observation_filter_is_the_scenarios_choice() {
     use safehri::predict::input::ObservationFilter;
     // Constant velocity extrapolates the last observed velocity: unfiltered
