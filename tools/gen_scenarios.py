@@ -128,7 +128,7 @@ placement = {{ recentre = true, position = [{cx:.3f}, 0.0], yaw_deg = {yaw:.1f},
 duration_s = {duration}
 
 [sensing]
-position_noise_m = 0.005
+position_noise_m = {noise}
 
 [predictor]
 samples = 32
@@ -143,6 +143,12 @@ scenarios = [
 {sweep}"""
 
 
+# The suites' sensor noise, m, and the noisier variant's (`<arm>-<group>-noise20`
+# suites: the same clips and seeds observed with 20 mm noise, a skeleton
+# tracker's error, while the shipped model is calibrated at 5 mm).
+NOISE_M = 0.005
+NOISY_M = 0.02
+
 # Extra bnn-oms episodes at these λ for the collision-rate / task-time front.
 SWEEP = "lambda_sweep = [0.5, 2.0, 3.0]\n"
 
@@ -154,16 +160,17 @@ def main():
         variant = []
         for group, actions in GROUPS.items():
             files = []
+            noisy = []
             for action in actions:
                 for sub in (1, 2):
                     rel = Path(arm) / f"{action}-{sub}.toml"
                     yaw, cx = placement(ref, action, sub, CLOSEST_X_BY_GROUP[group])
-                    fmt = lambda suffix, conditions, fallback: TEMPLATE.format(
+                    fmt = lambda suffix, conditions, fallback, noise=NOISE_M: TEMPLATE.format(
                         arm=arm, action=action, subaction=sub, group=group, suffix=suffix,
                         conditions=", ".join(f'"{c}"' for c in conditions), fallback=fallback,
                         urdf=a["urdf"], base=", ".join(str(v) for v in a["base"]),
                         goal0=a["goals"][0], goal1=a["goals"][1],
-                        start=start, duration=duration, cx=cx, yaw=yaw,
+                        start=start, duration=duration, cx=cx, yaw=yaw, noise=noise,
                         seeds="[" + ", ".join(str(k) for k in range(1, SEEDS[group] + 1)) + "]",
                     )
                     (ROOT / arm).mkdir(parents=True, exist_ok=True)
@@ -173,9 +180,15 @@ def main():
                     cv = Path(arm) / f"{action}-{sub}-cv-fallback.toml"
                     (ROOT / cv).write_text(fmt("-cv-fallback", ["bnn-oms"], "constant-velocity"))
                     variant.append(f'  "{cv.as_posix()}",')
+                    # The same clip observed with 20 mm noise.
+                    nz = Path(arm) / f"{action}-{sub}-noise20.toml"
+                    (ROOT / nz).write_text(fmt("-noise20", CONDITIONS, "reactive-inflated", NOISY_M))
+                    noisy.append(f'  "{nz.as_posix()}",')
             (ROOT / f"{arm}-{group}.toml").write_text(
                 SUITE.format(arm=arm, group=group, scenarios="\n".join(files),
                              sweep=SWEEP if group == "crossing" else ""))
+            (ROOT / f"{arm}-{group}-noise20.toml").write_text(
+                SUITE.format(arm=arm, group=f"{group}-noise20", scenarios="\n".join(noisy), sweep=""))
         # Every clip again with bnn-oms falling back to constant velocity on a
         # UMD rejection (the default suites fall back to reactive + 0.3 m).
         (ROOT / f"{arm}-cv-fallback.toml").write_text(
