@@ -150,13 +150,21 @@ impl UmdReduction {
     pub fn score(&self, prediction: &Prediction) -> f64 {
         match *self {
             UmdReduction::Global => prediction_variance(prediction),
+            UmdReduction::RootRelative { .. } => {
+                self.combine(pose_and_root_variance(&prediction.samples))
+            }
+        }
+    }
+
+    /// D from its parts: the global variance alone (`(D, 0)`), or the
+    /// pose and root parts of [`pose_and_root_variance`] over their scales.
+    fn combine(&self, (a, b): (f64, f64)) -> f64 {
+        match *self {
+            UmdReduction::Global => a,
             UmdReduction::RootRelative {
                 pose_scale_m2,
                 root_scale_m2,
-            } => {
-                let (pose, root) = pose_and_root_variance(&prediction.samples);
-                pose / pose_scale_m2 + root / root_scale_m2
-            }
+            } => a / pose_scale_m2 + b / root_scale_m2,
         }
     }
 }
@@ -334,16 +342,7 @@ pub fn calibrate(
     } else {
         UmdReduction::Global
     };
-    let d: Vec<f64> = parts
-        .iter()
-        .map(|&(a, b)| match score {
-            UmdReduction::Global => a,
-            UmdReduction::RootRelative {
-                pose_scale_m2,
-                root_scale_m2,
-            } => a / pose_scale_m2 + b / root_scale_m2,
-        })
-        .collect();
+    let d: Vec<f64> = parts.iter().map(|&p| score.combine(p)).collect();
     let threshold = percentile_threshold(&d, cfg.quantile).unwrap_or(0.0);
     let median = percentile_threshold(&d, 0.5).unwrap_or(0.0);
     Ok((
