@@ -106,8 +106,8 @@ impl std::str::FromStr for ObservationFilter {
 
 /// What the robot's sensor makes of a window in `eval` and `calibrate`:
 /// noise of `noise_m` per coordinate (seeded per window from `noise_seed`),
-/// then `filter`. The scenario runner's sensor is [`crate::scenario`]'s
-/// `Observer`; it runs the same filter.
+/// then `filter`. The scenario runner's own sensor (which also drops
+/// joints) runs the same filter on what it observes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SensorModel {
     /// Position noise, m (0: clean windows).
@@ -178,7 +178,8 @@ fn smooth_series(z: &[f64], r: f64, f: &Matrix3<f64>, q: &Matrix3<f64>) -> Vec<f
         filtered.push((x, p));
     }
     let mut out = vec![0.0; n];
-    let (mut xs, mut ps) = filtered[n - 1];
+    // The smoothed means only: the smoothed covariances are not needed.
+    let mut xs = filtered[n - 1].0;
     out[n - 1] = xs[0];
     for k in (0..n - 1).rev() {
         let (xf, pf) = filtered[k];
@@ -189,10 +190,8 @@ fn smooth_series(z: &[f64], r: f64, f: &Matrix3<f64>, q: &Matrix3<f64>) -> Vec<f
         };
         let c = pf * f.transpose() * inv;
         xs = xf + c * (xs - xp);
-        ps = pf + c * (ps - pp) * c.transpose();
         out[k] = xs[0];
     }
-    let _ = ps;
     out
 }
 

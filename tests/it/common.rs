@@ -71,3 +71,57 @@ pub fn short_demo(dir: &std::path::Path, seconds: f64) -> PathBuf {
     std::fs::write(&file, text).unwrap();
     file
 }
+
+/// Synthetic episode metrics without contacts, for the report and suite
+/// machinery: a clearance of 5 cm, a 10 s task, fixed latencies and one
+/// encounter shifted by `time_shift_s`. Tests override what they vary.
+pub fn quiet_episode(
+    scenario: &str,
+    condition: &str,
+    seed: u64,
+    time_shift_s: f64,
+) -> safehri::scenario::EpisodeMetrics {
+    use safehri::scenario::Latency;
+    safehri::scenario::EpisodeMetrics {
+        scenario: scenario.into(),
+        condition: condition.into(),
+        seed,
+        collision: false,
+        collision_events: 0,
+        contact_time_s: 0.0,
+        max_penetration_m: 0.0,
+        min_clearance_m: 0.05,
+        environment_contacts: 0,
+        self_contacts: 0,
+        ssm_violation_s: 0.5,
+        robot_moving_s: 10.0,
+        ssm_violation_fraction: 0.05,
+        encounters: vec![safehri::scenario::scene::Encounter {
+            time_shift_s,
+            start_shift_s: 0.0,
+        }],
+        contacts: Vec::new(),
+        warnings: Vec::new(),
+        unsafe_contact: false,
+        robot_moving_contact: false,
+        contacts_by_class: Default::default(),
+        worst_speed_ratio: 0.0,
+        goals_reached: 4,
+        goals_required: 4,
+        task_time_s: 10.0,
+        path_length_m: 3.0,
+        mean_squared_jerk: 1.0,
+        umd_rejections: 0,
+        replans: 50,
+        t_star_mean_s: 1.0,
+        prediction_latency: Latency {
+            mean_ms: 5.0,
+            p99_ms: 9.0,
+        },
+        planning_latency: Latency {
+            mean_ms: 8.0,
+            p99_ms: 15.0,
+        },
+        duration_s: 15.0,
+    }
+}

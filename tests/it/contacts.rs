@@ -23,6 +23,18 @@ fn run_arm(
     path: JointPath,
     seconds: f64,
 ) -> MonitorSummary {
+    run_judged(arm, human, path, seconds, None)
+}
+
+/// The same, the monitor judging with `pfl`'s body-region table and
+/// payload (kg) instead of the standard's table and none.
+fn run_judged(
+    arm: safehri::robot::RobotModel,
+    human: HumanReplay,
+    path: JointPath,
+    seconds: f64,
+    pfl: Option<(safehri::sim::pfl::PflTable, f64)>,
+) -> MonitorSummary {
     let config = WorldConfig {
         mode: ArmMode::Kinematic,
         ..Default::default()
@@ -30,7 +42,23 @@ fn run_arm(
     let q0 = path.sample(0.0).0;
     let mut world = World::new(&arm, &q0, vec![human], Vec::new(), config).unwrap();
     let mut monitor = Monitor::new(&world, SsmParams::default());
+    if let Some((table, payload_kg)) = pfl {
+        monitor = monitor.with_pfl(&world, table, payload_kg);
+    }
     run_replay(&mut world, &mut monitor, &path, seconds, None).unwrap()
+}
+
+/// The swing arm's joint from -90° to +90° in `seconds`.
+fn swing(seconds: f64) -> JointPath {
+    JointPath::new(
+        vec![0.0, seconds],
+        vec![
+            vec![-std::f64::consts::FRAC_PI_2],
+            vec![std::f64::consts::FRAC_PI_2],
+        ],
+        1,
+    )
+    .unwrap()
 }
 
 fn standing_person(seconds: f64) -> HumanReplay {
@@ -89,15 +117,7 @@ fn the_swing_arm_has_half_its_moving_mass_as_effective_mass() {
 #[test]
 fn an_arm_swung_fast_into_a_standing_person_violates_pfl_at_the_regions_speed() {
     // -90° to +90° in 0.25 s: 12.6 rad/s, 1.9-9.4 m/s along the arm.
-    let path = JointPath::new(
-        vec![0.0, 0.25],
-        vec![
-            vec![-std::f64::consts::FRAC_PI_2],
-            vec![std::f64::consts::FRAC_PI_2],
-        ],
-        1,
-    )
-    .unwrap();
+    let path = swing(0.25);
     // The fixture's joint is limited to 3 rad/s; this copy allows 20.
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("fast_swing_arm.urdf");
@@ -143,16 +163,7 @@ fn an_arm_swung_fast_into_a_standing_person_violates_pfl_at_the_regions_speed() 
 fn a_slow_swing_touches_below_the_permissible_speed() {
     // -90° to +90° in 6 s: 0.52 rad/s, at most 0.4 m/s, below every
     // region's permissible speed for a 1 kg effective mass (≥ 1.6 m/s).
-    let path = JointPath::new(
-        vec![0.0, 6.0],
-        vec![
-            vec![-std::f64::consts::FRAC_PI_2],
-            vec![std::f64::consts::FRAC_PI_2],
-        ],
-        1,
-    )
-    .unwrap();
-    let summary = run(standing_person(7.0), path, 6.0);
+    let summary = run(standing_person(7.0), swing(6.0), 6.0);
     let events = human_events(&summary);
     assert!(!events.is_empty());
     for e in events {
@@ -196,39 +207,18 @@ fn a_body_region_table_and_a_payload_change_the_verdict() {
     use safehri::sim::pfl::{PflTable, RegionLimits};
     // The slow swing of `a_slow_swing_touches_below_the_permissible_speed`
     // (at most 0.4 m/s), judged with 5 N limits and a 2 kg payload.
-    let path = JointPath::new(
-        vec![0.0, 6.0],
-        vec![
-            vec![-std::f64::consts::FRAC_PI_2],
-            vec![std::f64::consts::FRAC_PI_2],
-        ],
-        1,
-    )
-    .unwrap();
     let limits = RegionLimits {
         max_force_n: 5.0,
         spring_n_per_mm: 50.0,
         mass_kg: 2.0,
     };
-    let config = WorldConfig {
-        mode: ArmMode::Kinematic,
-        ..Default::default()
-    };
-    let arm = load(fixture("swing_arm.urdf"));
-    let mut world = World::new(
-        &arm,
-        &path.sample(0.0).0,
-        vec![standing_person(7.0)],
-        Vec::new(),
-        config,
-    )
-    .unwrap();
-    let mut monitor = Monitor::new(&world, SsmParams::default()).with_pfl(
-        &world,
-        PflTable::new([limits; 8]),
-        2.0,
+    let summary = run_judged(
+        load(fixture("swing_arm.urdf")),
+        standing_person(7.0),
+        swing(6.0),
+        6.0,
+        Some((PflTable::new([limits; 8]), 2.0)),
     );
-    let summary = run_replay(&mut world, &mut monitor, &path, 6.0, None).unwrap();
     // m_R = 2 kg / 2 + 2 kg payload = 3 kg; v = 2 F / √(μ k).
     let mu = 1.0 / (1.0 / 2.0 + 1.0 / 3.0);
     let expected = 10.0 / (mu * 50_000.0f64).sqrt();

@@ -10,8 +10,8 @@ use safehri::experiment::report::Report;
 use safehri::experiment::suite::{
     Episode, EpisodeRunner, Shard, SuiteSpec, collect_episodes, merge, run_episodes, shard,
 };
+use safehri::scenario::EpisodeMetrics;
 use safehri::scenario::scene::Encounter;
-use safehri::scenario::{EpisodeMetrics, Latency};
 
 /// Metrics that depend only on the episode; counts its calls; fails on
 /// request to simulate an interruption.
@@ -32,10 +32,10 @@ impl EpisodeRunner for StandIn {
             _ => 9,
         };
         let collision = (e.seed % 10) < 10 / risky;
+        // Every seed a different encounter, except seeds 100 and 101,
+        // copies of one.
+        let time_shift_s = 0.01 * e.seed.min(100) as f64;
         Ok(EpisodeMetrics {
-            scenario: e.scenario.name.clone(),
-            condition: e.label.clone(),
-            seed: e.seed,
             collision,
             collision_events: collision as usize,
             contact_time_s: if collision { 0.2 } else { 0.0 },
@@ -45,40 +45,10 @@ impl EpisodeRunner for StandIn {
             } else {
                 0.05 + 0.01 * (e.seed % 7) as f64
             },
-            environment_contacts: 0,
-            self_contacts: 0,
-            ssm_violation_s: 0.5,
-            robot_moving_s: 10.0,
-            ssm_violation_fraction: 0.05,
-            // Every seed a different encounter, except seeds 100 and 101,
-            // copies of one.
-            encounters: vec![Encounter {
-                time_shift_s: 0.01 * e.seed.min(100) as f64,
-                start_shift_s: 0.0,
-            }],
-            contacts: Vec::new(),
-            warnings: Vec::new(),
             unsafe_contact: collision && e.seed.is_multiple_of(2),
             robot_moving_contact: collision,
-            contacts_by_class: Default::default(),
-            worst_speed_ratio: 0.0,
-            goals_reached: 4,
-            goals_required: 4,
             task_time_s: 10.0 + e.lambda.unwrap_or(0.0) + risky as f64 * 0.1,
-            path_length_m: 3.0,
-            mean_squared_jerk: 1.0,
-            umd_rejections: 0,
-            replans: 50,
-            t_star_mean_s: 1.0,
-            prediction_latency: Latency {
-                mean_ms: 5.0,
-                p99_ms: 9.0,
-            },
-            planning_latency: Latency {
-                mean_ms: 8.0,
-                p99_ms: 15.0,
-            },
-            duration_s: 15.0,
+            ..super::common::quiet_episode(&e.scenario.name, &e.label, e.seed, time_shift_s)
         })
     }
 }

@@ -12,7 +12,7 @@ use safehri::plan::costs::{
     CostSet, Evaluation, GoalCost, ObstacleCost, Smoothness, TrajectoryShape,
 };
 use safehri::plan::qp::{
-    QpConfig, QpOutcome, default_constraints, limit_violation, min_clearance, refine,
+    QpConfig, QpOutcome, QpReport, default_constraints, limit_violation, min_clearance, refine,
 };
 use safehri::plan::{
     DT, MotorGuard, PlanInput, PlanRobot, PlanSource, Planner, PlannerConfig, PredictedObstacles,
@@ -331,30 +331,46 @@ fn the_qp_restores_feasibility_of_a_slightly_infeasible_chomp_result() {
         before < d_safe - tol && before > d_safe - 0.08,
         "expected a slight violation, clearance {before}"
     );
-    let v0 = vec![0.0; 7];
+    let (fixed, report, violation) = repair_from_rest(&robot, &a, &b, &x, &bigger);
+    assert_eq!(report.outcome, QpOutcome::Feasible, "{report:?}");
+    let after = trajectory_clearance(&robot, &a, &fixed, &bigger);
+    assert!(after >= d_safe - tol, "clearance after the QP {after}");
+    assert!(violation <= 1e-6);
+}
+
+/// The QP's repair, with the default configuration, of the plan `x` from
+/// `a` at rest toward `b` around `obstacles`: the repaired plan, the QP's
+/// report and how far the result exceeds the joint limits.
+fn repair_from_rest(
+    robot: &PlanRobot,
+    a: &[f64],
+    b: &[f64],
+    x: &[f64],
+    obstacles: &PredictedObstacles,
+) -> (Vec<f64>, QpReport, f64) {
+    let n = robot.dof();
+    let v0 = vec![0.0; n];
     let shape = TrajectoryShape {
-        dof: 7,
-        waypoints: k,
+        dof: n,
+        waypoints: x.len() / n,
         dt: DT,
-        q0: &a,
+        q0: a,
         v0: &v0,
     };
-    let costs = costs_for(&robot, &b, &bigger, 0.08);
+    let costs = costs_for(robot, b, obstacles, 0.08);
     let (fixed, report) = refine(
-        &robot,
+        robot,
         &costs,
         &shape,
         &robot.limits,
-        &bigger,
-        &x,
+        obstacles,
+        x,
         &default_constraints(),
         &QpConfig::default(),
     )
     .unwrap();
-    assert_eq!(report.outcome, QpOutcome::Feasible, "{report:?}");
-    let after = trajectory_clearance(&robot, &a, &fixed, &bigger);
-    assert!(after >= d_safe - tol, "clearance after the QP {after}");
-    assert!(limit_violation(&shape, &robot.limits, &fixed) <= 1e-6);
+    let violation = limit_violation(&shape, &robot.limits, &fixed);
+    (fixed, report, violation)
 }
 
 /// The QP's variables end at `max_certified`; the waypoints after it stay
@@ -382,29 +398,9 @@ fn a_repair_of_the_head_keeps_the_junction_with_the_fixed_tail_within_the_limits
         before < d_safe - tol,
         "expected a violation, clearance {before}"
     );
-    let v0 = vec![0.0; n];
-    let shape = TrajectoryShape {
-        dof: n,
-        waypoints: k,
-        dt: DT,
-        q0: &a,
-        v0: &v0,
-    };
-    let costs = costs_for(&robot, &b, &obstacles, 0.08);
-    let (fixed, report) = refine(
-        &robot,
-        &costs,
-        &shape,
-        &robot.limits,
-        &obstacles,
-        &x,
-        &default_constraints(),
-        &QpConfig::default(),
-    )
-    .unwrap();
+    let (_, report, violation) = repair_from_rest(&robot, &a, &b, &x, &obstacles);
     assert_eq!(report.outcome, QpOutcome::Feasible, "{report:?}");
     assert!(report.min_clearance >= d_safe - tol, "{report:?}");
-    let violation = limit_violation(&shape, &robot.limits, &fixed);
     assert!(violation <= 1e-5, "limits violated by {violation}");
 }
 

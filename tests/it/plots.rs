@@ -5,9 +5,8 @@
 use safehri::experiment::check::{Baseline, Tolerances};
 use safehri::experiment::plots::{STEMS, write_plots};
 use safehri::experiment::report::Report;
+use safehri::scenario::EpisodeMetrics;
 use safehri::scenario::metrics::ContactRecord;
-use safehri::scenario::scene::Encounter;
-use safehri::scenario::{EpisodeMetrics, Latency};
 use safehri::sim::monitor::PflRecord;
 use safehri::sim::pfl::{BodyRegion, ContactClass};
 
@@ -52,12 +51,10 @@ fn episode(
         .nth(1)
         .and_then(|l| l.parse::<f64>().ok())
         .unwrap_or(0.0);
+    let collision_events = contacts.len();
     EpisodeMetrics {
-        scenario: scenario.into(),
-        condition: condition.into(),
-        seed,
         collision,
-        collision_events: contacts.len(),
+        collision_events,
         contact_time_s: if collision { 0.2 } else { 0.0 },
         max_penetration_m: if collision { 0.01 } else { 0.0 },
         min_clearance_m: if collision {
@@ -65,38 +62,13 @@ fn episode(
         } else {
             0.05 + 0.01 * seed as f64
         },
-        environment_contacts: 0,
-        self_contacts: 0,
-        ssm_violation_s: 0.5,
-        robot_moving_s: 10.0,
-        ssm_violation_fraction: 0.05,
-        encounters: vec![Encounter {
-            time_shift_s: 0.1 * seed as f64,
-            start_shift_s: 0.0,
-        }],
         contacts,
-        warnings: Vec::new(),
         unsafe_contact,
         robot_moving_contact: collision,
         contacts_by_class,
         worst_speed_ratio: if unsafe_contact { 1.5 } else { 0.0 },
-        goals_reached: 4,
-        goals_required: 4,
         task_time_s: 10.0 + lambda + seed as f64 * 0.01,
-        path_length_m: 3.0,
-        mean_squared_jerk: 1.0,
-        umd_rejections: 0,
-        replans: 50,
-        t_star_mean_s: 1.0,
-        prediction_latency: Latency {
-            mean_ms: 5.0,
-            p99_ms: 9.0,
-        },
-        planning_latency: Latency {
-            mean_ms: 8.0,
-            p99_ms: 15.0,
-        },
-        duration_s: 15.0,
+        ..super::common::quiet_episode(scenario, condition, seed, 0.1 * seed as f64)
     }
 }
 
