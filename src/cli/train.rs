@@ -87,6 +87,22 @@ pub struct TrainArgs {
     /// flex or ndarray (cuda, wgpu with the cargo features of the same names).
     #[arg(long, default_value = "flex")]
     pub backend: safehri::predict::fmp::training::Backend,
+    /// Noise augmentation: observe each training window with Gaussian
+    /// position noise of a level drawn from [0, this] m, then the filter
+    /// (`--augment-filter`), as the runner observes a person (0 = clean).
+    #[arg(long, default_value_t = 0.0)]
+    pub augment_noise_m: f64,
+    /// The noise level validation windows are observed at under
+    /// augmentation, m (default: half of --augment-noise-m).
+    #[arg(long)]
+    pub augment_val_noise_m: Option<f64>,
+    /// The filter of augmented windows (the runner's `[sensing] filter`).
+    #[arg(long, default_value = "kalman-ca")]
+    pub augment_filter: safehri::predict::input::ObservationFilter,
+    /// Start from this model folder's weights and normalisation (same
+    /// architecture), e.g. to fine-tune a shipped model with augmentation.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
 }
 
 /// `safehri calibrate`.
@@ -162,6 +178,24 @@ pub fn train(args: TrainArgs) -> Result<()> {
     cfg.checkpoint_every = args.checkpoint_every;
     cfg.resume = args.resume;
     cfg.backend = args.backend;
+    if !(args.augment_noise_m.is_finite() && args.augment_noise_m >= 0.0) {
+        bail!(
+            "--augment-noise-m must be finite and >= 0, got {}",
+            args.augment_noise_m
+        );
+    }
+    if args.augment_noise_m > 0.0 {
+        cfg.augmentation = Some(safehri::predict::fmp::training::NoiseAugmentation {
+            max_noise_m: args.augment_noise_m,
+            validation_noise_m: args
+                .augment_val_noise_m
+                .unwrap_or(args.augment_noise_m / 2.0),
+            filter: args.augment_filter,
+        });
+    } else if args.augment_val_noise_m.is_some() {
+        bail!("--augment-val-noise-m needs --augment-noise-m above 0");
+    }
+    cfg.init = args.init;
     let r = run_train(source.as_ref(), &cfg)?;
     println!(
         "trained {} steps ({:.1} windows/s over {} windows); kept step {} in {}",
@@ -194,7 +228,9 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
     use safehri::predict::model_file;
     use safehri::predict::umd::{CalibrateConfig, calibrate as run_calibrate};
     let source = open_source(&args.data)?;
-    let predictor = safehri::predict::registry::load_learned(&args.predictor)?;
+    // The σ factor is fitted on the network's own σ.
+    let predictor =
+        safehri::predict::registry::load_learned(&args.predictor)?.without_sigma_calibration();
     let meta = predictor.meta().clone();
     if !(args.quantile > 0.0 && args.quantile <= 1.0) {
         bail!("--quantile {} is outside (0, 1]", args.quantile);
@@ -213,7 +249,8 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
         sensor: args.sensor.model()?,
         root_relative: args.reduction == "root-relative",
     };
-    let (cal, _) = run_calibrate(source.as_ref(), &predictor, &cfg)?;
+    let calibration = run_calibrate(source.as_ref(), &predictor, &cfg)?;
+    let cal = calibration.umd;
     println!(
         "D_thd = {:.6e} ({}th percentile of D over {} training windows of {} predicted frames, {} reduction, noise {} m, filter {}; median {:.6e})",
         cal.threshold,
@@ -225,8 +262,19 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
         cfg.sensor.filter.as_str(),
         cal.median
     );
+    if let Some(sc) = &calibration.sigma {
+        println!(
+            "sigma factor {:.4}: coverage of +-{}sigma on the same windows {:.1}% -> {:.1}% (Gaussian {:.1}%)",
+            sc.scale,
+            sc.lambda,
+            100.0 * sc.coverage_unscaled,
+            100.0 * sc.coverage_scaled,
+            100.0 * sc.target
+        );
+    }
     let mut meta = model_file::read_meta(&args.predictor)?;
     meta.umd = Some(cal);
+    meta.sigma_calibration = calibration.sigma;
     model_file::write_meta(&args.predictor, &meta)?;
     println!(
         "written to {}",

@@ -11,6 +11,7 @@ pub mod oms;
 pub mod registry;
 pub mod selector;
 pub mod seq2seq;
+pub mod sigma_cal;
 pub mod umd;
 pub mod uq_eval;
 

@@ -61,6 +61,26 @@ pub struct TrainingInfo {
     pub commit: String,
     /// The step whose weights were kept (best validation).
     pub best_step: usize,
+    /// The sensor training windows were observed through (absent: clean).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub augmentation: Option<crate::predict::fmp::training::NoiseAugmentation>,
+    /// The model this run started from (absent: fresh weights).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initialised_from: Option<InitialModel>,
+}
+
+/// The model a training run started from, for the provenance: a run's
+/// `steps` and `minutes` are its own, the starting model's are here.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitialModel {
+    /// Its folder as given.
+    pub folder: String,
+    /// Its weights' FNV-1a hash.
+    pub weights_fnv1a64: String,
+    /// Its own training steps.
+    pub steps: usize,
+    /// Its own training minutes.
+    pub minutes: f64,
 }
 
 /// Validation figures of the kept weights.
@@ -98,6 +118,10 @@ pub struct ModelMeta {
     pub umd: Option<UmdCalibration>,
     /// OMS parameters.
     pub oms: OmsConfig,
+    /// The post-hoc factor on the aleatoric σ (`safehri calibrate`); absent:
+    /// the network's σ as it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_calibration: Option<crate::predict::sigma_cal::SigmaCalibration>,
     /// Training provenance.
     pub training: TrainingInfo,
     /// Validation of the kept weights.

@@ -23,6 +23,8 @@ use serde::{Deserialize, Serialize};
 
 use super::Prediction;
 use super::input::SensorModel;
+use super::sigma_cal::{SigmaCalibration, coordinate_terms, coverage, fit_scale};
+use super::uq_eval::expected_coverage;
 use crate::motion::Motion;
 
 /// D(x_p) of a set of sampled means (see the module docs), m². Zero for a
@@ -270,7 +272,7 @@ pub fn calibrate(
     source: &dyn crate::motion::MotionSource,
     predictor: &dyn super::Predictor,
     cfg: &CalibrateConfig,
-) -> Result<(UmdCalibration, Vec<f64>), super::eval::EvalError> {
+) -> Result<Calibration, super::eval::EvalError> {
     use rayon::prelude::*;
     if cfg.samples < 2 {
         return Err(super::eval::EvalError::Config(format!(
@@ -297,34 +299,44 @@ pub fn calibrate(
     } else {
         all
     };
-    let parts: Vec<(f64, f64)> = refs
+    // Per window: (pose, root) variance and the σ-fit terms.
+    type WindowParts = ((f64, f64), Vec<[f32; 3]>);
+    let per_window: Vec<WindowParts> = refs
         .par_iter()
         .enumerate()
         .map(|(i, r)| {
             let data = &seqs[r.sequence].data;
             let c = super::fmp::config::COORDS;
-            let obs: Vec<nalgebra::Vector3<f64>> = data[r.start * c..(r.start + cfg.observed) * c]
-                .chunks(3)
-                .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
-                .collect();
+            let joints = super::fmp::config::JOINTS;
+            let frames = |range: std::ops::Range<usize>| -> Motion {
+                let positions = data[range.start * c..range.end * c]
+                    .chunks(3)
+                    .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+                    .collect();
+                Motion::new(joints, positions)
+            };
             let seed = super::fmp::masks::sample_seed(cfg.seed, i as u64);
             let observed = cfg
                 .sensor
-                .observe(&Motion::new(super::fmp::config::JOINTS, obs), seed);
+                .observe(&frames(r.start..r.start + cfg.observed), seed);
+            let truth = frames(r.start + cfg.observed..r.start + cfg.observed + cfg.predicted);
             let req = super::PredictRequest {
                 frames: cfg.predicted,
                 samples: cfg.samples,
                 seed,
             };
             predictor.predict(&observed, &req).map(|p| {
-                if cfg.root_relative {
+                let parts = if cfg.root_relative {
                     pose_and_root_variance(&p.samples)
                 } else {
                     (prediction_variance(&p), 0.0)
-                }
+                };
+                (parts, coordinate_terms(&p, &truth))
             })
         })
         .collect::<Result<_, _>>()?;
+    let parts: Vec<(f64, f64)> = per_window.iter().map(|w| w.0).collect();
+    let terms: Vec<[f32; 3]> = per_window.into_iter().flat_map(|w| w.1).collect();
     let median_of = |v: Vec<f64>| percentile_threshold(&v, 0.5).unwrap_or(0.0);
     let score = if cfg.root_relative {
         let pose_scale_m2 = median_of(parts.iter().map(|p| p.0).collect());
@@ -345,8 +357,21 @@ pub fn calibrate(
     let d: Vec<f64> = parts.iter().map(|&p| score.combine(p)).collect();
     let threshold = percentile_threshold(&d, cfg.quantile).unwrap_or(0.0);
     let median = percentile_threshold(&d, 0.5).unwrap_or(0.0);
-    Ok((
-        UmdCalibration {
+    let sigma = (!terms.is_empty()).then(|| {
+        let target = expected_coverage(SIGMA_LAMBDA);
+        let scale = fit_scale(&terms, SIGMA_LAMBDA, target);
+        SigmaCalibration {
+            scale,
+            lambda: SIGMA_LAMBDA,
+            target,
+            coverage_unscaled: coverage(&terms, SIGMA_LAMBDA, 1.0),
+            coverage_scaled: coverage(&terms, SIGMA_LAMBDA, scale),
+            windows: parts.len(),
+            sensor: cfg.sensor,
+        }
+    });
+    Ok(Calibration {
+        umd: UmdCalibration {
             threshold,
             quantile: cfg.quantile,
             windows: d.len(),
@@ -366,7 +391,23 @@ pub fn calibrate(
             sensor: cfg.sensor,
         },
         d,
-    ))
+        sigma,
+    })
+}
+
+/// λ of the interval the σ factor is fitted at: the OMS's and the
+/// planner's default λ.
+pub const SIGMA_LAMBDA: f64 = 1.28;
+
+/// What `safehri calibrate` measures on the training windows.
+#[derive(Clone, Debug)]
+pub struct Calibration {
+    /// The UMD threshold and reduction.
+    pub umd: UmdCalibration,
+    /// D of every window.
+    pub d: Vec<f64>,
+    /// The σ factor (None for a model without σ).
+    pub sigma: Option<SigmaCalibration>,
 }
 
 #[cfg(test)]

@@ -170,3 +170,174 @@ fn beta_nll_weights_each_term_by_sigma_without_changing_eq_3_at_beta_0() {
         }
     }
 }
+
+fn augmentation() -> safehri::predict::fmp::training::NoiseAugmentation {
+    safehri::predict::fmp::training::NoiseAugmentation {
+        max_noise_m: 0.02,
+        validation_noise_m: 0.01,
+        filter: safehri::predict::input::ObservationFilter::KalmanCa,
+    }
+}
+
+#[test]
+fn augmented_training_sees_noisy_filtered_observations_and_clean_futures() {
+    let c = tiny(ModelKind::Fmp, std::env::temp_dir());
+    let (seqs, _) = load_sequences(&SyntheticSet, &c.subjects, &c.actions, c.net.frame).unwrap();
+    let refs: Vec<_> = windows(&seqs, 18, 40).into_iter().take(8).collect();
+    let clean = batch(&seqs, &refs, &c.net);
+    let a = augmentation();
+    let noisy = a.training_batch(&seqs, &refs, &c.net, 0, 3);
+    assert_eq!(
+        noisy,
+        a.training_batch(&seqs, &refs, &c.net, 0, 3),
+        "a function of (seed, step)"
+    );
+    assert_ne!(
+        noisy,
+        a.training_batch(&seqs, &refs, &c.net, 0, 4),
+        "each step draws anew"
+    );
+    let rms = |x: &[f32], y: &[f32]| {
+        (x.iter()
+            .zip(y)
+            .map(|(a, b)| ((a - b) as f64).powi(2))
+            .sum::<f64>()
+            / x.len() as f64)
+            .sqrt()
+    };
+    let d_obs = rms(&noisy.observed, &clean.observed);
+    assert!(
+        d_obs > 1e-4 && d_obs < 0.02,
+        "observations moved by the filtered noise: rms {d_obs}"
+    );
+    // The future is the clean one in the frame of the sensed last frame: a
+    // rigid move of the clean batch's future, so distances between any two
+    // future points are unchanged.
+    let p = c.net.predicted;
+    let point = |f: &[f32], w: usize, t: usize, j: usize| {
+        let k = (w * p + t) * 51 + 3 * j;
+        nalgebra::Vector3::new(f[k] as f64, f[k + 1] as f64, f[k + 2] as f64)
+    };
+    let mut moved = 0.0f64;
+    for w in 0..refs.len() {
+        for (t0, j0, t1, j1) in [(0, 0, p - 1, 16), (0, 3, 2, 10), (1, 7, p - 1, 0)] {
+            let dn = (point(&noisy.future, w, t0, j0) - point(&noisy.future, w, t1, j1)).norm();
+            let dc = (point(&clean.future, w, t0, j0) - point(&clean.future, w, t1, j1)).norm();
+            assert!((dn - dc).abs() < 1e-5, "window {w}: {dn} vs {dc}");
+        }
+        moved = moved.max((point(&noisy.future, w, 0, 0) - point(&clean.future, w, 0, 0)).norm());
+    }
+    assert!(
+        moved > 1e-4,
+        "the anchor is the sensed one, not the clean one"
+    );
+    let v = a.validation_batch(&seqs, &refs, &c.net, 0);
+    assert_eq!(
+        v,
+        a.validation_batch(&seqs, &refs, &c.net, 0),
+        "validation is fixed"
+    );
+}
+
+#[test]
+fn init_starts_from_a_model_and_augmentation_is_recorded() {
+    let base = tempfile::tempdir().unwrap();
+    let tuned = tempfile::tempdir().unwrap();
+    let src: &dyn MotionSource = &SyntheticSet;
+    train(src, &tiny(ModelKind::Fmp, base.path().into())).unwrap();
+    let base_meta = model_file::read_meta(base.path()).unwrap();
+    let mut c = tiny(ModelKind::Fmp, tuned.path().into());
+    c.init = Some(base.path().into());
+    c.augmentation = Some(augmentation());
+    c.steps = 2;
+    train(src, &c).unwrap();
+    let meta = model_file::read_meta(tuned.path()).unwrap();
+    assert_eq!(meta.training.augmentation, Some(augmentation()));
+    let from = meta
+        .training
+        .initialised_from
+        .expect("the starting model is named");
+    assert_eq!(from.weights_fnv1a64, base_meta.weights_fnv1a64);
+    assert_eq!(from.steps, 4);
+    assert_eq!(
+        meta.norm, base_meta.norm,
+        "the starting model's normalisation is kept"
+    );
+    // A different architecture, and init with resume, are refused.
+    let mut wide = tiny(ModelKind::Fmp, tempfile::tempdir().unwrap().path().into());
+    wide.net.hidden = 8;
+    wide.init = Some(base.path().into());
+    let err = train(src, &wide).unwrap_err().to_string();
+    assert!(err.contains("different architecture"), "{err}");
+    let mut both = tiny(ModelKind::Fmp, tuned.path().into());
+    both.init = Some(base.path().into());
+    both.resume = true;
+    let err = train(src, &both).unwrap_err().to_string();
+    assert!(err.contains("init and resume"), "{err}");
+    let mut bad = tiny(ModelKind::Fmp, tuned.path().into());
+    bad.augmentation = Some(safehri::predict::fmp::training::NoiseAugmentation {
+        max_noise_m: f64::NAN,
+        ..augmentation()
+    });
+    let err = train(src, &bad).unwrap_err().to_string();
+    assert!(err.contains("max_noise_m"), "{err}");
+}
+
+#[test]
+fn the_sigma_factor_scales_every_samples_sigma_and_nothing_else() {
+    use safehri::predict::{PredictRequest, Predictor};
+    let dir = tempfile::tempdir().unwrap();
+    train(&SyntheticSet, &tiny(ModelKind::Fmp, dir.path().into())).unwrap();
+    let (seqs, _) = load_sequences(
+        &SyntheticSet,
+        &["S1".to_string()],
+        &["synth-walking".to_string()],
+        safehri::motion::FrameConvention::Global,
+    )
+    .unwrap();
+    let m = safehri::motion::Motion::new(
+        17,
+        seqs[0].data[..12 * 51]
+            .chunks(3)
+            .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+            .collect(),
+    );
+    let req = PredictRequest {
+        frames: 6,
+        samples: 3,
+        seed: 5,
+    };
+    let plain = safehri::predict::registry::load_learned(dir.path())
+        .unwrap()
+        .predict(&m, &req)
+        .unwrap();
+    let mut meta = model_file::read_meta(dir.path()).unwrap();
+    meta.sigma_calibration = Some(safehri::predict::sigma_cal::SigmaCalibration {
+        scale: 0.5,
+        lambda: 1.28,
+        target: 0.7995,
+        coverage_unscaled: 0.9,
+        coverage_scaled: 0.8,
+        windows: 1,
+        sensor: Default::default(),
+    });
+    model_file::write_meta(dir.path(), &meta).unwrap();
+    let loaded = safehri::predict::registry::load_learned(dir.path()).unwrap();
+    let scaled = loaded.predict(&m, &req).unwrap();
+    assert_eq!(plain.samples, scaled.samples, "the means do not move");
+    let (a, b) = (plain.sigma.unwrap(), scaled.sigma.unwrap());
+    for (sa, sb) in a.iter().zip(&b) {
+        for (x, y) in sa.iter().zip(sb) {
+            assert!((x * 0.5 - y).norm() < 1e-12);
+        }
+    }
+    let raw = loaded
+        .without_sigma_calibration()
+        .predict(&m, &req)
+        .unwrap();
+    assert_eq!(
+        raw.sigma.unwrap(),
+        a,
+        "calibrate fits on the network's own σ"
+    );
+}

@@ -74,6 +74,7 @@ pub fn random_predictor(
         weights_fnv1a64: String::new(),
         umd: None,
         oms: OmsConfig::default(),
+        sigma_calibration: None,
         training: Default::default(),
         validation: None,
     };

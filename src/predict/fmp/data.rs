@@ -7,6 +7,7 @@ use nalgebra::Vector3;
 use super::config::{COORDS, DYNAMICS, JOINTS, NetConfig};
 use super::model::NormStats;
 use crate::motion::{FrameConvention, JointSet, Motion, MotionError, MotionSource};
+use crate::predict::input::SensorModel;
 
 /// The working frame of one window: world = Rz(yaw) · local + origin.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -163,6 +164,7 @@ fn push_local(data: &[f32], frames: std::ops::Range<usize>, anchor: &Anchor, out
     }
 }
 
+/// The 17 joints of frame `t` of frame-major `data`.
 fn last_frame(data: &[f32], t: usize) -> Vec<Vector3<f64>> {
     (0..JOINTS)
         .map(|j| {
@@ -193,6 +195,39 @@ pub fn batch(sequences: &[Sequence], refs: &[WindowRef], config: &NetConfig) -> 
         let data = &sequences[r.sequence].data;
         let anchor = Anchor::from_last_frame(&last_frame(data, r.start + o - 1), config.yaw_align);
         push_local(data, r.start..r.start + o, &anchor, &mut observed);
+        push_local(data, r.start + o..r.start + o + p, &anchor, &mut future);
+    }
+    Batch {
+        size: refs.len(),
+        observed,
+        future,
+    }
+}
+
+/// The batch of `refs` as the robot's sensor sees it: each window's
+/// observation goes through `sensors[i]` (noise, then the filter, in the
+/// world frame, as the runner observes a person), the working frame is
+/// anchored on the sensed last frame, and the future stays clean (the
+/// target is where the person really goes). `window_seeds[i]` seeds window
+/// `i`'s noise.
+pub fn sensed_batch(
+    sequences: &[Sequence],
+    refs: &[WindowRef],
+    config: &NetConfig,
+    sensors: &[SensorModel],
+    window_seeds: &[u64],
+) -> Batch {
+    let (o, p) = (config.observed, config.predicted);
+    let mut observed = Vec::with_capacity(refs.len() * o * COORDS);
+    let mut future = Vec::with_capacity(refs.len() * p * COORDS);
+    for (i, r) in refs.iter().enumerate() {
+        let data = &sequences[r.sequence].data;
+        let positions = (r.start..r.start + o)
+            .flat_map(|t| last_frame(data, t))
+            .collect();
+        let sensed = sensors[i].observe(&Motion::new(JOINTS, positions), window_seeds[i]);
+        let (local, anchor) = observation_to_local(&sensed, config.yaw_align);
+        observed.extend(local);
         push_local(data, r.start + o..r.start + o + p, &anchor, &mut future);
     }
     Batch {

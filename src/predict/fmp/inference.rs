@@ -139,6 +139,13 @@ impl LearnedPredictor {
         &self.meta
     }
 
+    /// The same model with its σ as the network gives it (no post-hoc
+    /// factor): what `safehri calibrate` fits the factor on.
+    pub fn without_sigma_calibration(mut self) -> Self {
+        self.meta.sigma_calibration = None;
+        self
+    }
+
     /// The network (for exporting weights).
     pub fn net(&self) -> &Net {
         &self.net
@@ -239,6 +246,11 @@ impl LearnedPredictor {
             )
         };
         let samples_out: Vec<Motion> = (0..samples).map(to_motion).collect();
+        let sigma_factor = self
+            .meta
+            .sigma_calibration
+            .as_ref()
+            .map_or(1.0, |c| c.scale);
         let sigma_out = (!sigma.is_empty()).then(|| {
             (0..samples)
                 .map(|s| {
@@ -249,7 +261,7 @@ impl LearnedPredictor {
                                 c[0] as f64,
                                 c[1] as f64,
                                 c[2] as f64,
-                            ))
+                            )) * sigma_factor
                         })
                         .collect()
                 })

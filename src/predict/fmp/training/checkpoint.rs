@@ -31,19 +31,38 @@ pub(super) struct CheckpointState {
     pub(super) seed: u64,
 }
 
-/// A new network (weights from the seed) and a state at step 0 with the
-/// normalisation measured on the training windows.
+/// A state at step 0 and its network: fresh weights from the seed with the
+/// normalisation measured on the training windows, or, with `config.init`,
+/// that model's weights and normalisation (its architecture must be
+/// `config.net`).
 pub(super) fn fresh_start(
     data: &TrainingData,
     config: &TrainConfig,
     device: &Device,
-) -> (Net, CheckpointState) {
+) -> Result<(Net, CheckpointState), TrainError> {
     let net_cfg = &config.net;
-    let norm = norm_stats(
-        &data.train_seqs,
-        &evenly_spaced(data.train_refs.clone(), 4000),
-        net_cfg,
-    );
+    let (net, norm) = match &config.init {
+        Some(folder) => {
+            let (net, meta) = model_file::load(folder, device)?;
+            if meta.net != *net_cfg {
+                return Err(TrainError::Config(format!(
+                    "{}: init model has a different architecture ({:?}) from the run's ({:?})",
+                    folder.display(),
+                    meta.net,
+                    net_cfg
+                )));
+            }
+            (net, meta.norm)
+        }
+        None => (
+            Net::new(net_cfg, config.seed, device),
+            norm_stats(
+                &data.train_seqs,
+                &evenly_spaced(data.train_refs.clone(), 4000),
+                net_cfg,
+            ),
+        ),
+    };
     let state = CheckpointState {
         step: 0,
         best_step: 0,
@@ -55,7 +74,7 @@ pub(super) fn fresh_start(
         net: net_cfg.clone(),
         seed: config.seed,
     };
-    (Net::new(net_cfg, config.seed, device), state)
+    Ok((net, state))
 }
 
 /// The network, the optimiser and the state of the checkpoint in `ckpt`;

@@ -5,14 +5,30 @@ use super::checkpoint::CheckpointState;
 use super::{TrainConfig, TrainError};
 use crate::predict::fmp::Net;
 use crate::predict::fmp::model::NormStats;
-use crate::predict::model_file::{self, ModelMeta, TrainingInfo, ValidationInfo};
+use crate::predict::model_file::{self, InitialModel, ModelMeta, TrainingInfo, ValidationInfo};
 use crate::predict::oms::OmsConfig;
 
 /// The metadata of a run's model file before any step (`windows` training
-/// windows, normalised by `norm`).
-pub(super) fn initial_meta(config: &TrainConfig, norm: &NormStats, windows: usize) -> ModelMeta {
+/// windows, normalised by `norm`), naming the model it started from.
+pub(super) fn initial_meta(
+    config: &TrainConfig,
+    norm: &NormStats,
+    windows: usize,
+) -> Result<ModelMeta, TrainError> {
     let net_cfg = &config.net;
-    ModelMeta {
+    let initialised_from = match &config.init {
+        Some(folder) => {
+            let m = model_file::read_meta(folder)?;
+            Some(InitialModel {
+                folder: folder.display().to_string(),
+                weights_fnv1a64: m.weights_fnv1a64,
+                steps: m.training.steps,
+                minutes: m.training.minutes,
+            })
+        }
+        None => None,
+    };
+    Ok(ModelMeta {
         format: model_file::FORMAT.into(),
         version: model_file::VERSION,
         net: net_cfg.clone(),
@@ -21,6 +37,7 @@ pub(super) fn initial_meta(config: &TrainConfig, norm: &NormStats, windows: usiz
         weights_fnv1a64: String::new(),
         umd: None,
         oms: OmsConfig::default(),
+        sigma_calibration: None,
         training: TrainingInfo {
             subjects: config.subjects.clone(),
             actions: config.actions.clone(),
@@ -38,9 +55,11 @@ pub(super) fn initial_meta(config: &TrainConfig, norm: &NormStats, windows: usiz
             backend: config.backend.to_string(),
             commit: commit(),
             best_step: 0,
+            augmentation: config.augmentation,
+            initialised_from,
         },
         validation: None,
-    }
+    })
 }
 
 /// Copies the steps, the kept step, the minutes and the throughput of

@@ -12,6 +12,7 @@
 //! in `step` and validation in `validation`), and the model file's
 //! metadata (`metadata`). [`Backend`] picks the device.
 
+mod augment;
 mod backend;
 mod checkpoint;
 mod inputs;
@@ -32,6 +33,7 @@ use checkpoint::save_checkpoint;
 use inputs::TrainingData;
 use run::{Progress, StepLoop, Tally};
 
+pub use augment::NoiseAugmentation;
 pub use backend::Backend;
 pub use step::{batch_tensors, optimizer, step_draw, train_step};
 pub use validation::validate;
@@ -81,6 +83,12 @@ pub struct TrainConfig {
     pub backend: Backend,
     /// Show a progress bar (when stderr is a terminal) and log lines.
     pub progress: bool,
+    /// Observe training and validation windows through a noisy, filtered
+    /// sensor (None: clean windows).
+    pub augmentation: Option<NoiseAugmentation>,
+    /// Start from this model folder's weights and normalisation (same
+    /// architecture) instead of fresh weights.
+    pub init: Option<PathBuf>,
 }
 
 impl TrainConfig {
@@ -114,6 +122,8 @@ impl TrainConfig {
             resume: false,
             backend: Backend::Flex,
             progress: true,
+            augmentation: None,
+            init: None,
         }
     }
 }
@@ -175,11 +185,11 @@ pub fn train(source: &dyn MotionSource, config: &TrainConfig) -> Result<TrainRep
     let (net, mut optim, mut state) = if config.resume {
         checkpoint::resume(&ckpt, config, optim, &device)?
     } else {
-        let (net, state) = checkpoint::fresh_start(&data, config, &device);
+        let (net, state) = checkpoint::fresh_start(&data, config, &device)?;
         (net, optim, state)
     };
     let norm = state.norm.clone();
-    let mut meta = metadata::initial_meta(config, &norm, data.train_refs.len());
+    let mut meta = metadata::initial_meta(config, &norm, data.train_refs.len())?;
     let progress = Progress::new(config, state.step);
     progress.announce(config, &net, &data);
     let steps = StepLoop {
@@ -226,6 +236,14 @@ fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
         .map_err(|e| TrainError::Config(format!("model: {e}")))?;
     if config.batch == 0 {
         return Err(TrainError::Config("batch must be at least 1".into()));
+    }
+    if let Some(a) = &config.augmentation {
+        a.validate().map_err(TrainError::Config)?;
+    }
+    if config.init.is_some() && config.resume {
+        return Err(TrainError::Config(
+            "init and resume exclude each other: a resumed run continues its own checkpoint".into(),
+        ));
     }
     Ok(())
 }

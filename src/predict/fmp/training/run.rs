@@ -128,6 +128,11 @@ impl StepLoop<'_> {
         tally: &mut Tally,
     ) -> Result<Net, TrainError> {
         let config = self.config;
+        if config.init.is_some() && state.step == 0 && !self.data.val_refs.is_empty() {
+            // The starting model is a candidate too: a fine-tune that never
+            // beats it keeps it.
+            self.validate_and_keep(&net, state, meta, tally)?;
+        }
         while state.step < config.steps {
             if config.max_minutes > 0.0
                 && self.started.elapsed().as_secs_f64() > config.max_minutes * 60.0
@@ -172,7 +177,16 @@ impl StepLoop<'_> {
         let t0 = Instant::now();
         let (idx, masks) = step_draw(config, train_refs.len(), state.step);
         let refs: Vec<WindowRef> = idx.iter().map(|&i| train_refs[i]).collect();
-        let b = batch(&self.data.train_seqs, &refs, net_cfg);
+        let b = match &config.augmentation {
+            Some(a) => a.training_batch(
+                &self.data.train_seqs,
+                &refs,
+                net_cfg,
+                config.seed,
+                state.step,
+            ),
+            None => batch(&self.data.train_seqs, &refs, net_cfg),
+        };
         let (net, value) = train_step(
             net,
             optim,
@@ -226,6 +240,7 @@ impl StepLoop<'_> {
             self.norm,
             &config.net,
             config.val_samples,
+            config.augmentation.as_ref(),
             self.inner,
         );
         let ema = tally.ema;

@@ -3,6 +3,7 @@
 
 use burn::prelude::*;
 
+use super::augment::NoiseAugmentation;
 use super::step::batch_tensors;
 use crate::predict::fmp::config::{COORDS, ModelKind, NetConfig};
 use crate::predict::fmp::data::{Batch, Sequence, WindowRef, batch};
@@ -12,7 +13,9 @@ use crate::predict::fmp::{Net, loss};
 use crate::predict::model_file::ValidationInfo;
 
 /// Validation of `net` on `refs`: loss and MPJPE of the mean over
-/// `samples` MC samples (1 for Seq2Seq), in the working frame.
+/// `samples` MC samples (1 for Seq2Seq), in the working frame; with
+/// `augmentation`, on windows observed at its validation noise level.
+#[allow(clippy::too_many_arguments)]
 pub fn validate(
     net: &Net,
     sequences: &[Sequence],
@@ -20,6 +23,7 @@ pub fn validate(
     norm: &NormStats,
     config: &NetConfig,
     samples: usize,
+    augmentation: Option<&NoiseAugmentation>,
     device: &Device,
 ) -> ValidationInfo {
     let net = net.valid();
@@ -33,7 +37,10 @@ pub fn validate(
     let p = config.predicted;
     let mut err_frame = vec![0.0f64; p];
     for (ci, chunk) in refs.chunks(64).enumerate() {
-        let b = batch(sequences, chunk, config);
+        let b = match augmentation {
+            Some(a) => a.validation_batch(sequences, chunk, config, ci),
+            None => batch(sequences, chunk, config),
+        };
         // Repeat every window `samples` times (sample-major).
         let mut rep = Batch {
             size: b.size * samples,
