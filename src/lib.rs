@@ -13,4 +13,5 @@ pub mod predict;
 pub mod record;
 pub mod robot;
 pub mod scenario;
+pub mod shield;
 pub mod sim;

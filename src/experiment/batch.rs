@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use super::report::Report;
 use crate::scenario::runner::{EpisodeOptions, RunContext, run_episode};
-use crate::scenario::{Condition, Episode, EpisodeMetrics, ScenarioSpec};
+use crate::scenario::{Episode, EpisodeMetrics, RunCondition, ScenarioSpec};
 
 /// Runs `conditions` (default: the scenario's) × the scenario's seeds.
 /// With `record`, the first seed of each condition is recorded to
@@ -25,7 +25,7 @@ pub fn run_scenario(
     let scenario = Arc::new(spec.clone());
     let mut jobs = Vec::new();
     for c in &conditions {
-        c.parse::<Condition>()?;
+        c.parse::<RunCondition>()?;
         for (k, &seed) in spec.seeds.iter().enumerate() {
             let rec = match record {
                 Some(path) if k == 0 => Some(recording_path(path, c, conditions.len())),

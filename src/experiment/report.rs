@@ -10,9 +10,9 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::stats::{McNemar, RateInterval, mcnemar_exact, wilson_interval};
-use crate::scenario::Condition;
 use crate::scenario::EpisodeMetrics;
 use crate::scenario::metrics::ClassCounts;
+use crate::scenario::{Condition, RunCondition};
 
 /// Aggregate of one condition's episodes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -93,6 +93,22 @@ pub struct ConditionSummary {
     /// The episodes' warnings, each once.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// What the shield did (`+shield` conditions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<ShieldSummary>,
+}
+
+/// The shield's work in one condition, means over distinct episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShieldSummary {
+    /// Take-overs per episode.
+    pub interventions: f64,
+    /// Share of control ticks whose command failed the check.
+    pub rejected_fraction: f64,
+    /// Time braking per episode, s.
+    pub braking_s: f64,
+    /// Time held at rest by the shield per episode, s.
+    pub stopped_s: f64,
 }
 
 /// Ordered map of condition label → summary, serialised as a JSON object.
@@ -152,14 +168,14 @@ pub fn is_sweep_label(label: &str) -> bool {
     label.contains("lambda=")
 }
 
-/// Report order: the conditions in [`Condition::ALL`] order, then sweep
-/// labels by λ, then anything else by name.
+/// Report order: the conditions in [`Condition::ALL`] order, each
+/// followed by its `+shield` form, then sweep labels by λ, then anything
+/// else by name.
 fn condition_order(label: &str) -> (usize, u64, String) {
     let base = label.split('@').next().unwrap_or(label);
-    let rank = Condition::ALL
-        .iter()
-        .position(|c| c.as_str() == base)
-        .unwrap_or(Condition::ALL.len());
+    let rank = base
+        .parse::<RunCondition>()
+        .map_or(2 * Condition::ALL.len(), RunCondition::rank);
     let lambda = label
         .split("lambda=")
         .nth(1)
@@ -281,6 +297,7 @@ fn summarise(all: &[&EpisodeMetrics], none: &BTreeMap<String, (bool, bool)>) -> 
             Some(mcnemar_exact(pairs))
         },
         min_clearances_m: clearances,
+        shield: shield_summary(episodes),
         warnings: {
             let mut w: Vec<String> = all.iter().flat_map(|e| e.warnings.clone()).collect();
             w.sort();
@@ -288,6 +305,23 @@ fn summarise(all: &[&EpisodeMetrics], none: &BTreeMap<String, (bool, bool)>) -> 
             w
         },
     }
+}
+
+/// Means of the shield's statistics, when every episode ran under it.
+fn shield_summary(episodes: &[&EpisodeMetrics]) -> Option<ShieldSummary> {
+    let stats: Vec<_> = episodes.iter().map(|e| e.shield).collect::<Option<_>>()?;
+    if stats.is_empty() {
+        return None;
+    }
+    let n = stats.len() as f64;
+    let checked: usize = stats.iter().map(|s| s.checked_ticks).sum();
+    let rejected: usize = stats.iter().map(|s| s.rejected_ticks).sum();
+    Some(ShieldSummary {
+        interventions: stats.iter().map(|s| s.interventions as f64).sum::<f64>() / n,
+        rejected_fraction: rejected as f64 / checked.max(1) as f64,
+        braking_s: stats.iter().map(|s| s.braking_s).sum::<f64>() / n,
+        stopped_s: stats.iter().map(|s| s.stopped_s).sum::<f64>() / n,
+    })
 }
 
 fn group(episodes: &[&EpisodeMetrics]) -> ConditionMap {
@@ -481,6 +515,38 @@ pub fn table(map: &ConditionMap) -> String {
     }
     for (w, conditions) in warned {
         let _ = writeln!(s, "\nwarning ({}): {w}", conditions.join(", "));
+    }
+    s.push_str(&shield_table(map));
+    s
+}
+
+/// The shield's table: each `+shield` condition's interventions, time
+/// braking and stopped, and its task time against `none`'s.
+fn shield_table(map: &ConditionMap) -> String {
+    let rows: Vec<_> = map
+        .0
+        .iter()
+        .filter_map(|(c, v)| v.shield.map(|sh| (c, v, sh)))
+        .collect();
+    if rows.is_empty() {
+        return String::new();
+    }
+    let none_time = map.get("none").map(|v| v.task_time_s);
+    let mut s = String::from(
+        "\n| shielded condition | interventions per episode | commands rejected | braking (s) | stopped (s) | task time (s) | task time / none's |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for (c, v, sh) in rows {
+        let ratio = none_time.map_or("-".to_string(), |t| format!("{:.2}", v.task_time_s / t));
+        let _ = writeln!(
+            s,
+            "| {c} | {:.1} | {:.1}% | {:.2} | {:.2} | {:.2} | {ratio} |",
+            sh.interventions,
+            100.0 * sh.rejected_fraction,
+            sh.braking_s,
+            sh.stopped_s,
+            v.task_time_s
+        );
     }
     s
 }

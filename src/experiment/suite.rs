@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::io::write_json;
-use crate::scenario::condition::Condition;
+use crate::scenario::condition::RunCondition;
 pub use crate::scenario::episode::{Episode, EpisodeRunner, episode_path};
 use crate::scenario::{EpisodeMetrics, ScenarioError, ScenarioSpec};
 
@@ -115,7 +115,7 @@ impl SuiteSpec {
             ));
         }
         if let Some(c) = &suite.conditions
-            && let Some(problem) = c.iter().find_map(|c| c.parse::<Condition>().err())
+            && let Some(problem) = c.iter().find_map(|c| c.parse::<RunCondition>().err())
         {
             return Err(invalid("conditions", problem));
         }

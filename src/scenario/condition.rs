@@ -161,6 +161,62 @@ impl std::str::FromStr for Condition {
     }
 }
 
+/// The suffix that wraps a condition in the safety shield.
+pub const SHIELD_SUFFIX: &str = "+shield";
+
+/// What an episode runs: a condition, alone or under the safety shield
+/// ([`crate::shield`]), named `<condition>` or `<condition>+shield`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct RunCondition {
+    /// The condition that plans.
+    pub condition: Condition,
+    /// Whether the shield verifies every command.
+    pub shielded: bool,
+}
+
+impl RunCondition {
+    /// Report order: each condition in [`Condition::ALL`] order, its
+    /// shielded form right after it.
+    pub fn rank(self) -> usize {
+        let base = Condition::ALL
+            .iter()
+            .position(|c| *c == self.condition)
+            .unwrap_or(Condition::ALL.len());
+        2 * base + usize::from(self.shielded)
+    }
+}
+
+impl std::fmt::Display for RunCondition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.condition.as_str())?;
+        if self.shielded {
+            f.write_str(SHIELD_SUFFIX)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::str::FromStr for RunCondition {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (base, shielded) = match s.strip_suffix(SHIELD_SUFFIX) {
+            Some(base) => (base, true),
+            None => (s, false),
+        };
+        let condition = base.parse::<Condition>().map_err(|e| {
+            if shielded {
+                format!("{e} (before '{SHIELD_SUFFIX}')")
+            } else {
+                format!("{e}, each optionally followed by '{SHIELD_SUFFIX}'")
+            }
+        })?;
+        Ok(RunCondition {
+            condition,
+            shielded,
+        })
+    }
+}
+
 /// The forecasts a fallback plans against: the current pose held (protective
 /// slow-down and the inflated reactive plan) or a constant-velocity
 /// forecast; none without an observation or for the protective stop.

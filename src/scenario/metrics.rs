@@ -160,6 +160,9 @@ pub struct EpisodeMetrics {
     pub planning_latency: Latency,
     /// Simulated seconds.
     pub duration_s: f64,
+    /// What the safety shield did (`+shield` conditions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<crate::shield::ShieldStats>,
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@ pub mod spec;
 pub mod tally;
 pub mod task;
 
-pub use condition::Condition;
+pub use condition::{Condition, RunCondition};
 pub use episode::{Episode, EpisodeRunner};
 pub use error::RunError;
 pub use metrics::{EpisodeMetrics, Latency};

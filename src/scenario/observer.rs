@@ -66,3 +66,37 @@ pub fn true_future(replay: &HumanReplay, t: f64, frames: usize) -> Motion {
         .collect();
     Motion::new(17, positions)
 }
+
+/// The shield's sensor: the person's latest pose at every control tick,
+/// `latency_s` old, with the scenario's position noise (no filter: one frame
+/// has nothing to smooth against; the shield's margin covers the noise).
+/// Its random stream is the episode seed's own, apart from [`Observer`]'s.
+pub struct PoseSensor {
+    noise_m: f64,
+    latency_s: f64,
+    rng: ChaCha8Rng,
+}
+
+impl PoseSensor {
+    /// A sensor with `noise_m` noise whose reads are `latency_s` old.
+    pub fn new(noise_m: f64, latency_s: f64, seed: u64) -> Self {
+        PoseSensor {
+            noise_m,
+            latency_s,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5a1e_1d00_0000_0000),
+        }
+    }
+
+    /// The pose of `replay` read at `t`, and when it was true.
+    pub fn read(&mut self, replay: &HumanReplay, t: f64) -> ([nalgebra::Point3<f64>; 17], f64) {
+        let at = t - self.latency_s;
+        let mut pose = replay.pose_at(at);
+        if self.noise_m > 0.0 {
+            for p in pose.iter_mut() {
+                let rng = &mut self.rng;
+                *p += Vector3::new(normal(rng), normal(rng), normal(rng)) * self.noise_m;
+            }
+        }
+        (pose, at)
+    }
+}

@@ -15,11 +15,13 @@ use std::time::Duration;
 
 use nalgebra::Vector3;
 
-use super::condition::{Condition, ConditionForecast, ForecastSource, Forecaster, ObstacleRule};
+use super::condition::{
+    Condition, ConditionForecast, ForecastSource, Forecaster, ObstacleRule, RunCondition,
+};
 use super::episode::{Episode, EpisodeRunner};
 use super::error::{OrRunError, RunError, Source};
 use super::metrics::EpisodeMetrics;
-use super::observer::{Observer, true_future};
+use super::observer::{Observer, PoseSensor, true_future};
 use super::scene::{Arm, build_world, load_arm, load_environment, load_people};
 use super::spec::{ScenarioSpec, UmdFallback};
 use super::tally::{EpisodeEnd, EpisodeTally, ReplanTally};
@@ -35,6 +37,7 @@ use crate::predict::oms::OmsConfig;
 use crate::predict::registry::load_learned;
 use crate::predict::{Predictor, Selector};
 use crate::record::{Recorder, ReplanRecord};
+use crate::shield::Shield;
 use crate::sim::{Monitor, SsmParams, World};
 
 pub use super::observer::OBSERVED_FRAMES;
@@ -128,6 +131,7 @@ struct EpisodeLoop<'a> {
     lambda: f64,
     task: TaskTracker,
     guard: MotorGuard,
+    shield: Option<(Shield, PoseSensor)>,
     plan: Option<Plan>,
     tally: EpisodeTally,
     ticks: u64,
@@ -146,14 +150,40 @@ impl<'a> EpisodeLoop<'a> {
     ) -> Result<Self, RunError> {
         let spec = episode.scenario.as_ref();
         let name = spec.name.as_str();
-        let condition: Condition = episode
+        let run: RunCondition = episode
             .condition
             .parse()
             .or_run_error(Source::Condition, name)?;
+        let condition = run.condition;
         let arm = load_arm(spec)?;
         // PFL classes need the arm's effective mass: refuse a massless URDF.
-        crate::sim::pfl::effective_mass(&arm.model, spec.pfl.payload_kg)
+        let robot_mass = crate::sim::pfl::effective_mass(&arm.model, spec.pfl.payload_kg)
             .or_run_error(Source::Robot, name)?;
+        let shield = if run.shielded {
+            let shield = Shield::new(
+                &arm.model,
+                arm.base,
+                &spec.shield.config(&spec.sensing),
+                spec.timing.control_hz,
+                &spec.pfl.table(),
+                robot_mass,
+            )
+            .map_err(|e| {
+                RunError::new(
+                    Source::Robot,
+                    name,
+                    format!("{}: {e}", spec.robot.urdf.display()),
+                )
+            })?;
+            let sensor = PoseSensor::new(
+                spec.sensing.position_noise_m,
+                shield.latency(),
+                episode.seed,
+            );
+            Some((shield, sensor))
+        } else {
+            None
+        };
         let environment = load_environment(spec)?;
         let (people, encounters) = load_people(spec, episode.seed, ctx.data.as_deref())?
             .into_iter()
@@ -188,6 +218,7 @@ impl<'a> EpisodeLoop<'a> {
             label: &episode.label,
             seed: episode.seed,
             guard: MotorGuard::new(&arm.goals[0]),
+            shield,
             observer: Observer::new(&spec.sensing, episode.seed),
             ticks: (t.duration_s * t.physics_hz as f64).round() as u64,
             physics_per_control: (t.physics_hz / t.control_hz) as u64,
@@ -279,10 +310,22 @@ impl<'a> EpisodeLoop<'a> {
     /// The motor command of this control tick, from the current plan (the
     /// arm held where it is before the first).
     fn command(&mut self, q: &[f64]) -> Result<(), RunError> {
-        let cmd = match &self.plan {
-            Some(p) => self.guard.command(p, self.world.time()),
+        let now = self.world.time();
+        let mut cmd = match &self.plan {
+            Some(p) => self.guard.command(p, now),
             None => self.guard.filter(q, &vec![0.0; q.len()]),
         };
+        if let Some((shield, sensor)) = self.shield.as_mut() {
+            let people: Vec<_> = (0..self.world.human_count())
+                .map(|i| {
+                    let (pose, at) = sensor.read(self.world.human_replay(i), now);
+                    shield.reach(&pose, at)
+                })
+                .collect();
+            let qd = self.world.joint_velocities();
+            let safe = shield.filter(now, (q, &qd), &cmd, &people);
+            cmd = self.guard.filter(&safe.q, &safe.qd);
+        }
         self.world
             .set_command(&cmd.q, &cmd.qd)
             .or_run_error(Source::World, &self.spec.name)?;
@@ -321,6 +364,7 @@ impl<'a> EpisodeLoop<'a> {
             duration_s: t.duration_s,
         });
         metrics.warnings = self.warnings;
+        metrics.shield = self.shield.map(|(s, _)| s.stats());
         Ok(metrics)
     }
 }

@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 use super::condition::Condition;
 use crate::motion::synth::SynthScript;
 use crate::predict::input::ObservationFilter;
+pub use crate::shield::ShieldRule;
+use crate::shield::reach::SpeedBounds;
+use crate::shield::{NOISE_MARGIN_SIGMAS, ShieldConfig};
 use crate::sim::pfl::{BodyRegion, PflTable, RegionLimits};
 
 mod toml_error;
@@ -62,6 +65,9 @@ pub struct ScenarioSpec {
     /// body-region limits replacing the standard's.
     #[serde(default)]
     pub pfl: PflSpec,
+    /// The safety shield of `<condition>+shield` ([`crate::shield`]).
+    #[serde(default)]
+    pub shield: ShieldSpec,
 }
 
 /// The arm and where it stands.
@@ -395,6 +401,98 @@ impl PflSpec {
             None => PflTable::default(),
         }
     }
+}
+
+/// The safety shield's bounds on the person and on the arm's braking.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldSpec {
+    /// Fastest a point of the person's upper body (head, torso, pelvis,
+    /// arms, hands) may move, m/s (SaRA's 2 m/s).
+    #[serde(default = "default_human_speed")]
+    pub human_speed_m_s: f64,
+    /// Fastest a point of the legs and feet may move, m/s (default: twice
+    /// `human_speed_m_s`: a swinging foot moves about twice as fast as the
+    /// walker).
+    #[serde(default)]
+    pub leg_speed_m_s: Option<f64>,
+    /// Age of the shield's observation, s (default: `sensing.latency_s`;
+    /// never less).
+    #[serde(default)]
+    pub latency_s: Option<f64>,
+    /// Error of an observed joint position, m, added to every capsule
+    /// (default: 4.5 times `sensing.position_noise_m`: the 3-D noise's
+    /// 99.9th percentile radius after the filter, with room).
+    #[serde(default)]
+    pub measurement_margin_m: Option<f64>,
+    /// Deceleration of every joint on the braking path, rad/s² (m/s² for a
+    /// sliding joint).
+    #[serde(default = "default_braking")]
+    pub braking_rad_s2: f64,
+    /// How far the arm may be from its command, m: added to every proxy.
+    #[serde(default = "default_tracking_margin")]
+    pub tracking_margin_m: f64,
+    /// How long the arm may still move after its commanded stop (the
+    /// motors' settling), s: the failsafe counts as moving until then.
+    #[serde(default = "default_settle")]
+    pub settle_s: f64,
+    /// What a contact is certified to be.
+    #[serde(default)]
+    pub rule: ShieldRule,
+}
+
+impl ShieldSpec {
+    /// The legs' speed bound, m/s.
+    pub fn leg_speed(&self) -> f64 {
+        self.leg_speed_m_s.unwrap_or(2.0 * self.human_speed_m_s)
+    }
+
+    /// The shield's settings for a sensor `sensing`, with the defaults
+    /// that follow from it filled in.
+    pub fn config(&self, sensing: &SensingSpec) -> ShieldConfig {
+        ShieldConfig {
+            speed: SpeedBounds {
+                upper_body: self.human_speed_m_s,
+                legs: self.leg_speed(),
+            },
+            latency_s: self.latency_s.unwrap_or(sensing.latency_s),
+            measurement_margin_m: self
+                .measurement_margin_m
+                .unwrap_or(NOISE_MARGIN_SIGMAS * sensing.position_noise_m),
+            braking_rad_s2: self.braking_rad_s2,
+            tracking_margin_m: self.tracking_margin_m,
+            settle_s: self.settle_s,
+            rule: self.rule,
+        }
+    }
+}
+
+impl Default for ShieldSpec {
+    fn default() -> Self {
+        ShieldSpec {
+            human_speed_m_s: default_human_speed(),
+            leg_speed_m_s: None,
+            latency_s: None,
+            measurement_margin_m: None,
+            braking_rad_s2: default_braking(),
+            tracking_margin_m: default_tracking_margin(),
+            settle_s: default_settle(),
+            rule: ShieldRule::Stop,
+        }
+    }
+}
+
+fn default_human_speed() -> f64 {
+    2.0
+}
+fn default_braking() -> f64 {
+    8.0
+}
+fn default_tracking_margin() -> f64 {
+    0.03
+}
+fn default_settle() -> f64 {
+    0.2
 }
 
 fn one() -> f64 {

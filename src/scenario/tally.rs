@@ -187,6 +187,7 @@ impl EpisodeTally {
             prediction_latency: Latency::from_samples(&self.prediction_ms),
             planning_latency: Latency::from_samples(&self.planning_ms),
             duration_s: end.duration_s,
+            shield: None,
         }
     }
 }

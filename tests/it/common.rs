@@ -123,5 +123,6 @@ pub fn quiet_episode(
             p99_ms: 15.0,
         },
         duration_s: 15.0,
+        shield: None,
     }
 }

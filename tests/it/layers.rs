@@ -19,13 +19,19 @@ fn allowed() -> BTreeMap<&'static str, &'static [&'static str]> {
             &["sim", "plan", "predict", "robot", "motion", "io"][..],
         ),
         (
+            "shield",
+            &["sim", "plan", "predict", "robot", "motion", "io"][..],
+        ),
+        (
             "scenario",
-            &["record", "sim", "plan", "predict", "robot", "motion", "io"][..],
+            &[
+                "shield", "record", "sim", "plan", "predict", "robot", "motion", "io",
+            ][..],
         ),
         (
             "experiment",
             &[
-                "scenario", "record", "sim", "plan", "predict", "robot", "motion", "io",
+                "scenario", "shield", "record", "sim", "plan", "predict", "robot", "motion", "io",
             ][..],
         ),
     ])

@@ -22,5 +22,6 @@ mod record;
 mod robot;
 mod runner;
 mod scenario_spec;
+mod shield;
 mod sim;
 mod synthetic_humans;

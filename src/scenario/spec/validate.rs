@@ -12,7 +12,7 @@ use super::{
 };
 use crate::motion::synth::bounds::{ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S};
 use crate::motion::synth::{SYNTHETIC_ACTIONS, SyntheticSet};
-use crate::scenario::condition::Condition;
+use crate::scenario::condition::RunCondition;
 use crate::sim::pfl::BodyRegion;
 
 /// A goal's tolerance, joint-space distance.
@@ -46,6 +46,15 @@ const MARGIN_M: Bounds = Bounds::below(0.0, 1.0, "metres");
 const ITERATIONS: (usize, usize) = (1, 1000);
 /// Wall-clock budget per replan, milliseconds.
 const BUDGET_MS: Bounds = Bounds::above(0.0, 60_000.0, "milliseconds");
+
+/// A speed bound of the person, m/s.
+const HUMAN_SPEED: Bounds = Bounds::above(0.0, 20.0, "m/s");
+/// The arm's settling time after a stop, s.
+const SETTLE_S: Bounds = Bounds::below(0.0, 10.0, "seconds");
+/// A braking deceleration, rad/s².
+const BRAKING: Bounds = Bounds::above(0.0, 1000.0, "rad/s^2");
+/// A geometric margin of the shield, m.
+const SHIELD_MARGIN_M: Bounds = Bounds::below(0.0, 1.0, "metres");
 
 /// A payload, kg.
 const PAYLOAD_KG: Bounds = Bounds::below(0.0, 1000.0, "kilograms");
@@ -107,7 +116,8 @@ impl ScenarioSpec {
         self.sensing.check()?;
         self.predictor.check()?;
         self.planner.check()?;
-        self.pfl.check()
+        self.pfl.check()?;
+        self.check_shield()
     }
 
     /// Name, seeds and conditions.
@@ -136,7 +146,7 @@ impl ScenarioSpec {
             ));
         }
         for (i, c) in self.conditions.iter().enumerate() {
-            if let Err(problem) = c.parse::<Condition>() {
+            if let Err(problem) = c.parse::<RunCondition>() {
                 return Err((format!("conditions[{i}]"), problem));
             }
             if self.conditions[..i].contains(c) {
@@ -306,6 +316,41 @@ impl PlannerSpec {
         number("planner.margin_m", &MARGIN_M, self.margin_m)?;
         count("planner.iterations", self.iterations, ITERATIONS)?;
         number("planner.budget_ms", &BUDGET_MS, self.budget_ms)
+    }
+}
+
+impl ScenarioSpec {
+    /// The shield's bounds: positive and finite; its latency not below the
+    /// sensor's (the observation is at least that old).
+    fn check_shield(&self) -> Result<(), Problem> {
+        let s = &self.shield;
+        number("shield.human_speed_m_s", &HUMAN_SPEED, s.human_speed_m_s)?;
+        if let Some(v) = s.leg_speed_m_s {
+            number("shield.leg_speed_m_s", &HUMAN_SPEED, v)?;
+        }
+        number("shield.braking_rad_s2", &BRAKING, s.braking_rad_s2)?;
+        number(
+            "shield.tracking_margin_m",
+            &SHIELD_MARGIN_M,
+            s.tracking_margin_m,
+        )?;
+        number("shield.settle_s", &SETTLE_S, s.settle_s)?;
+        if let Some(m) = s.measurement_margin_m {
+            number("shield.measurement_margin_m", &SHIELD_MARGIN_M, m)?;
+        }
+        if let Some(l) = s.latency_s {
+            number("shield.latency_s", &LATENCY_S, l)?;
+            if l < self.sensing.latency_s {
+                return Err((
+                    "shield.latency_s".into(),
+                    format!(
+                        "{l}: below sensing.latency_s = {}; the shield's observation is at least as old as the sensor's",
+                        self.sensing.latency_s
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

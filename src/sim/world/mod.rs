@@ -71,7 +71,11 @@ pub struct WorldConfig {
     pub base: Isometry3<f64>,
     /// Motor stiffness (acceleration-based: 1/s²; default 1e4 ≈ 16 Hz).
     pub stiffness: f64,
-    /// Motor damping (1/s; default 200, critical for the default stiffness).
+    /// Motor damping (1/s; default 800). 200 is critical for the default
+    /// stiffness on paper, but under Rapier's multibody solver at 500 Hz a
+    /// Panda-like arm told to hold still then rang at ~6 Hz with a damping
+    /// ratio near 0.13 (joint speeds above 0.01 rad/s for over 1 s); at 800
+    /// it settles within about 0.15 s.
     pub damping: f64,
     /// Whether humans push the arm (solid colliders) in dynamic mode.
     pub solid_humans: bool,
@@ -89,7 +93,7 @@ impl Default for WorldConfig {
             mode: ArmMode::Dynamic,
             base: Isometry3::identity(),
             stiffness: 1.0e4,
-            damping: 200.0,
+            damping: 800.0,
             solid_humans: true,
             solver_iterations: 1,
         }
