@@ -386,6 +386,35 @@ impl Recorder {
         Ok((colors(links), colors(segments)))
     }
 
+    /// Records the shield's verdict at this control tick: `shield/taken_over`
+    /// (1 while the failsafe runs, 0 while the condition's commands pass)
+    /// and an event when it takes over or hands back.
+    pub fn record_shield(
+        &mut self,
+        world: &World,
+        taken_over: bool,
+        changed: bool,
+    ) -> Result<(), RecordError> {
+        self.set_time(world);
+        self.rec
+            .log(
+                "shield/taken_over",
+                &rerun::Scalars::new([f64::from(u8::from(taken_over))]),
+            )
+            .map_err(|e| self.err(&e))?;
+        if changed {
+            let text = if taken_over {
+                "shield: the command failed the check; braking to rest on the last verified failsafe"
+            } else {
+                "shield: the condition's commands pass the check again"
+            };
+            self.rec
+                .log("events", &rerun::TextLog::new(text))
+                .map_err(|e| self.err(&e))?;
+        }
+        Ok(())
+    }
+
     /// Records the current tick of `world` (if it is one of every `every`).
     pub fn record(&mut self, world: &World, monitor: &Monitor) -> Result<(), RecordError> {
         let tick = world.tick();

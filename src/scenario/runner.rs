@@ -323,8 +323,14 @@ impl<'a> EpisodeLoop<'a> {
                 })
                 .collect();
             let qd = self.world.joint_velocities();
+            let before = shield.has_taken_over();
             let safe = shield.filter(now, (q, &qd), &cmd, &people);
             cmd = self.guard.filter(&safe.q, &safe.qd);
+            if let Some(rec) = self.recorder.as_mut() {
+                let after = shield.has_taken_over();
+                rec.record_shield(&self.world, after, after != before)
+                    .or_run_error(Source::Recording, &self.spec.name)?;
+            }
         }
         self.world
             .set_command(&cmd.q, &cmd.qd)

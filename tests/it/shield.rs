@@ -393,3 +393,41 @@ fn every_s11_person_of_the_shield_suites_stays_within_their_bounds() {
         }
     }
 }
+
+#[test]
+fn a_recording_shows_when_the_shield_takes_over() {
+    use safehri::record::readback::RecordingContent;
+    let dir = tempfile::tempdir().unwrap();
+    let mut spec = adversarial().remove(1);
+    spec.timing.duration_s = 3.0;
+    let file = dir.path().join("shield.rrd");
+    let e = Episode {
+        scenario: Arc::new(spec),
+        condition: "none+shield".into(),
+        label: "none+shield".into(),
+        lambda: None,
+        seed: 1,
+    };
+    let options = safehri::scenario::runner::EpisodeOptions {
+        record: Some(file.clone()),
+        record_every: 10,
+    };
+    let m = safehri::scenario::runner::run_episode(&e, &RunContext::new(None), &options).unwrap();
+    let stats = m.shield.unwrap();
+    let v = RecordingContent::read(&file).unwrap();
+    let flag = &v.entities["/shield/taken_over"].scalars;
+    assert_eq!(
+        flag.len(),
+        stats.checked_ticks,
+        "one value per control tick"
+    );
+    let over = flag.iter().filter(|x| **x == 1.0).count();
+    assert_eq!(over, stats.rejected_ticks);
+    let texts = &v.entities["/events"].texts;
+    let took = texts
+        .iter()
+        .filter(|t| t.starts_with("shield: the command failed"))
+        .count();
+    assert_eq!(took, stats.interventions);
+    assert!(took > 0, "the reaching person makes the shield take over");
+}
