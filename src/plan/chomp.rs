@@ -24,8 +24,9 @@ use crate::robot::ProxyState;
 pub struct ChompConfig {
     /// Most iterations (accepted or rejected steps).
     pub max_iterations: usize,
-    /// Wall-clock budget.
-    pub time_budget: Duration,
+    /// Wall-clock safety net (None, the default: the iteration budget
+    /// alone ends CHOMP, so a plan never depends on the machine's load).
+    pub time_budget: Option<Duration>,
     /// First step size α.
     pub initial_step: f64,
     /// Stop when α falls below this.
@@ -40,7 +41,7 @@ impl Default for ChompConfig {
     fn default() -> Self {
         ChompConfig {
             max_iterations: 40,
-            time_budget: Duration::from_millis(10),
+            time_budget: None,
             initial_step: 1.0,
             min_step: 1e-3,
             tolerance: 1e-4,
@@ -139,7 +140,7 @@ pub fn optimise(
     let mut trial_grad = vec![0.0; x.len()];
     let mut dir = vec![0.0; x.len()];
     while iterations < config.max_iterations {
-        if start.elapsed() >= config.time_budget {
+        if config.time_budget.is_some_and(|b| start.elapsed() >= b) {
             stop = "time";
             break;
         }

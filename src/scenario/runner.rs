@@ -387,14 +387,19 @@ fn planner_config(spec: &ScenarioSpec, lambda: f64) -> Result<PlannerConfig, Run
     c.costs.margin = spec.planner.margin_m;
     c.qp.d_safe = spec.planner.margin_m;
     c.chomp.max_iterations = spec.planner.iterations;
-    c.chomp.time_budget =
-        Duration::try_from_secs_f64(spec.planner.budget_ms / 1000.0).map_err(|e| {
-            RunError::new(
-                Source::Planner,
-                &spec.name,
-                format!("planner.budget_ms = {}: {e}", spec.planner.budget_ms),
-            )
-        })?;
+    c.chomp.time_budget = spec
+        .planner
+        .budget_ms
+        .map(|ms| {
+            Duration::try_from_secs_f64(ms / 1000.0).map_err(|e| {
+                RunError::new(
+                    Source::Planner,
+                    &spec.name,
+                    format!("planner.budget_ms = {ms}: {e}"),
+                )
+            })
+        })
+        .transpose()?;
     c.fallback = match spec.predictor.umd_fallback {
         UmdFallback::ProtectiveStop => Fallback::ProtectiveStop,
         UmdFallback::SlowDown => Fallback::SlowDown { factor: 0.3 },

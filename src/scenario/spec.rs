@@ -351,11 +351,12 @@ pub struct PlannerSpec {
     /// CHOMP iteration budget per replan.
     #[serde(default = "default_iterations")]
     pub iterations: usize,
-    /// Wall-clock safety net per replan, milliseconds. The iteration
-    /// budget is what normally ends CHOMP, which keeps episodes
-    /// deterministic; a budget that binds makes results machine-dependent.
-    #[serde(default = "default_budget_ms")]
-    pub budget_ms: f64,
+    /// Wall-clock safety net per replan, milliseconds (absent, the
+    /// default: none; the iteration budget alone ends CHOMP, which keeps
+    /// episodes deterministic; a budget that binds makes results
+    /// machine-dependent).
+    #[serde(default)]
+    pub budget_ms: Option<f64>,
     /// Run the QP refinement after CHOMP.
     #[serde(default = "yes")]
     pub qp: bool,
@@ -367,7 +368,7 @@ impl Default for PlannerSpec {
             waypoints: default_waypoints(),
             margin_m: default_margin(),
             iterations: default_iterations(),
-            budget_ms: default_budget_ms(),
+            budget_ms: None,
             qp: true,
         }
     }
@@ -555,9 +556,6 @@ fn default_margin() -> f64 {
 }
 fn default_iterations() -> usize {
     30
-}
-fn default_budget_ms() -> f64 {
-    1000.0
 }
 
 /// Why a scenario file was refused.

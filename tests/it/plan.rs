@@ -208,7 +208,7 @@ fn plan_once(
     let init: Vec<f64> = (0..k).flat_map(|_| q0.iter().copied()).collect();
     let config = ChompConfig {
         max_iterations: 200,
-        time_budget: std::time::Duration::from_secs(5),
+        time_budget: Some(std::time::Duration::from_secs(5)),
         ..Default::default()
     };
     let (x_chomp, _) = optimise(robot, &costs, &shape, &robot.limits, &init, &config).unwrap();

@@ -315,7 +315,10 @@ impl PlannerSpec {
         count("planner.waypoints", self.waypoints, WAYPOINTS)?;
         number("planner.margin_m", &MARGIN_M, self.margin_m)?;
         count("planner.iterations", self.iterations, ITERATIONS)?;
-        number("planner.budget_ms", &BUDGET_MS, self.budget_ms)
+        match self.budget_ms {
+            Some(b) => number("planner.budget_ms", &BUDGET_MS, b),
+            None => Ok(()),
+        }
     }
 }
 
