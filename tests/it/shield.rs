@@ -271,6 +271,17 @@ fn the_pfl_rule_lets_the_arm_creep_into_a_slow_person_where_the_stop_rule_does_n
     );
 }
 
+/// Seed 1 of `spec` under `none+shield`.
+fn none_shielded(spec: ScenarioSpec) -> Episode {
+    Episode {
+        scenario: Arc::new(spec),
+        condition: "none+shield".into(),
+        label: "none+shield".into(),
+        lambda: None,
+        seed: 1,
+    }
+}
+
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -298,13 +309,7 @@ fn a_robot_without_effort_limits_is_refused_by_name_before_it_moves() {
     // In a scenario, the run stops before any episode with the same words.
     let mut spec = adversarial().remove(0);
     spec.robot.urdf = path;
-    let e = Episode {
-        scenario: Arc::new(spec),
-        condition: "none+shield".into(),
-        label: "none+shield".into(),
-        lambda: None,
-        seed: 1,
-    };
+    let e = none_shielded(spec);
     let err =
         safehri::scenario::runner::run_episode(&e, &RunContext::new(None), &Default::default())
             .expect_err("refused")
@@ -401,13 +406,7 @@ fn a_recording_shows_when_the_shield_takes_over() {
     let mut spec = adversarial().remove(1);
     spec.timing.duration_s = 3.0;
     let file = dir.path().join("shield.rrd");
-    let e = Episode {
-        scenario: Arc::new(spec),
-        condition: "none+shield".into(),
-        label: "none+shield".into(),
-        lambda: None,
-        seed: 1,
-    };
+    let e = none_shielded(spec);
     let options = safehri::scenario::runner::EpisodeOptions {
         record: Some(file.clone()),
         record_every: 10,
