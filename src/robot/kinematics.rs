@@ -211,19 +211,23 @@ impl Kinematics {
         self.proxies_at(&fk, proxies)
     }
 
+    /// Every proxy in the world as `(a, b, radius)`, without Jacobians (for
+    /// callers that only test distances, such as the safety shield).
+    pub fn proxy_capsules(
+        &self,
+        q: &[f64],
+        proxies: &[Proxy],
+    ) -> Vec<(Point3<f64>, Point3<f64>, f64)> {
+        let fk = self.forward(q);
+        proxies.iter().map(|px| place(&fk, px)).collect()
+    }
+
     /// Like [`Self::proxies`], for an already computed [`FkResult`].
     pub fn proxies_at(&self, fk: &FkResult, proxies: &[Proxy]) -> Vec<ProxyState> {
         proxies
             .iter()
             .map(|px| {
-                let pose = fk.links[px.link];
-                let (a, b, radius) = match px.shape {
-                    ProxyShape::Sphere { center, radius } => {
-                        let c = pose * center;
-                        (c, c, radius)
-                    }
-                    ProxyShape::Capsule { a, b, radius } => (pose * a, pose * b, radius),
-                };
+                let (a, b, radius) = place(fk, px);
                 let ja = self.point_jacobian(fk, px.link, &a);
                 let jb = if a == b {
                     ja.clone()
@@ -239,6 +243,19 @@ impl Kinematics {
                 }
             })
             .collect()
+    }
+}
+
+/// Proxy `px` placed by its link's pose in `fk`: `(a, b, radius)` in the
+/// world (`a == b` for a sphere).
+fn place(fk: &FkResult, px: &Proxy) -> (Point3<f64>, Point3<f64>, f64) {
+    let pose = fk.links[px.link];
+    match px.shape {
+        ProxyShape::Sphere { center, radius } => {
+            let c = pose * center;
+            (c, c, radius)
+        }
+        ProxyShape::Capsule { a, b, radius } => (pose * a, pose * b, radius),
     }
 }
 

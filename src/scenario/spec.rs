@@ -484,16 +484,16 @@ impl Default for ShieldSpec {
 }
 
 fn default_human_speed() -> f64 {
-    2.0
+    ShieldConfig::default().speed.upper_body
 }
 fn default_braking() -> f64 {
-    8.0
+    ShieldConfig::default().braking_rad_s2
 }
 fn default_tracking_margin() -> f64 {
-    0.03
+    ShieldConfig::default().tracking_margin_m
 }
 fn default_settle() -> f64 {
-    0.2
+    ShieldConfig::default().settle_s
 }
 
 fn one() -> f64 {

@@ -50,10 +50,11 @@ const STILL_PROXY_SPEED: f64 = 0.5 * STILL_SPEED;
 /// point 1 m out at the monitor's [`STILL_SPEED`]).
 const SETTLED_RAD_S: f64 = 1e-3;
 
-/// What a settling arm's points are taken to move at, m/s: above the
-/// residual speeds measured after a commanded stop (at most 0.03 m/s at the
-/// world's default motor gains), and above the monitor's [`STILL_SPEED`], so
-/// the `stop` rule keeps a settling arm away from people.
+/// What a settling arm's points are taken to move at, m/s (for the `pfl`
+/// rule): about the residual speeds seen after a commanded stop at the
+/// world's default motor gains (joint speeds up to 0.09 rad/s in the first
+/// 40 ms, then below 0.03 rad/s), and above the monitor's [`STILL_SPEED`],
+/// so the `stop` rule keeps a settling arm away from people.
 const SETTLING_SPEED: f64 = 0.1;
 
 /// What the shield certifies about any contact with a person.
@@ -315,7 +316,7 @@ impl Shield {
         }
         let states: Vec<_> = path
             .iter()
-            .map(|(_, q)| self.robot.proxy_states(q))
+            .map(|(_, q)| self.robot.kinematics.proxy_capsules(q, &self.robot.proxies))
             .collect();
         for k in 0..path.len() - 1 {
             let span = (path[k + 1].0 - path[k].0).max(1e-9);
@@ -325,7 +326,7 @@ impl Shield {
                 if !self.robot.moving[p] {
                     continue;
                 }
-                let sweep = (b.a - a.a).norm().max((b.b - a.b).norm());
+                let sweep = (b.0 - a.0).norm().max((b.1 - a.1).norm());
                 let speed = if settle_span {
                     SETTLING_SPEED
                 } else {
@@ -334,14 +335,14 @@ impl Shield {
                 if speed < STILL_PROXY_SPEED {
                     continue;
                 }
-                let r_robot = a.radius + sweep + self.tracking_margin;
+                let r_robot = a.2 + sweep + self.tracking_margin;
                 for person in people {
                     for (s, c) in person.capsules.iter().enumerate() {
                         if speed <= self.allowed[s] {
                             continue;
                         }
                         let grow = person.growth(s, t_end);
-                        let d = capsule_distance(&a.a, &a.b, r_robot, &c.a, &c.b, c.radius + grow);
+                        let d = capsule_distance(&a.0, &a.1, r_robot, &c.a, &c.b, c.radius + grow);
                         if d.distance <= 0.0 {
                             return None;
                         }
