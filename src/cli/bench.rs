@@ -168,7 +168,7 @@ fn bench_predict(args: BenchPredictArgs) -> Result<()> {
         ),
     };
     let p = p.with_engine(engine);
-    let b = bench_predict(&p, samples, iters, model);
+    let b = bench_predict(&p, samples, iters, model)?;
     println!(
         "{} samples, hidden {}, {} in / {} out, {} ({} engine): median {:.2} ms, p95 {:.2} ms (forward {:.2} ms) over {} runs, {} threads",
         b.samples,

@@ -13,9 +13,8 @@ use safehri::motion::protocol::{DEFAULT_OBSERVED, DEFAULT_PREDICTED, Protocol};
 use safehri::motion::synth::SyntheticSet;
 use safehri::motion::{FrameConvention, JointSet, MotionSource};
 use safehri::predict::eval::{EvalConfig, EvalReport, PerAction, evaluate, format_table};
-use safehri::predict::fmp::config::ModelKind;
-use safehri::predict::predictor_from_spec;
 use safehri::predict::uq_eval::{CollectConfig, Scored, ScoredTable, collect, table};
+use safehri::predict::{Predictor, predictor_from_spec};
 
 use super::data::{SensorArgs, select_actions};
 use super::save_json;
@@ -41,9 +40,11 @@ pub struct EvalArgs {
     /// Joint set: 17, 22 or 32.
     #[arg(long, default_value = "17")]
     joints: JointSet,
-    /// local (root-relative, the literature's) or global (root trajectory included).
-    #[arg(long, default_value = "local")]
-    frame: FrameConvention,
+    /// local (root-relative, the literature's) or global (root trajectory
+    /// included); default: a learned model's own frame, local for the baselines.
+    /// A learned model is refused a frame it was not trained in.
+    #[arg(long)]
+    frame: Option<FrameConvention>,
     /// zero-velocity, constant-velocity, or a model folder.
     #[arg(long, default_value = "zero-velocity")]
     predictor: String,
@@ -103,6 +104,21 @@ fn eval_source(args: &EvalArgs) -> Result<(Box<dyn MotionSource>, String)> {
     }
 }
 
+/// The frame `eval` scores in: `--frame`, else the predictor's own (local
+/// for the baselines); a learned model asked for another frame than its own
+/// is refused.
+fn eval_frame(args: &EvalArgs, predictor: &dyn Predictor) -> Result<FrameConvention> {
+    match (args.frame, predictor.frame()) {
+        (Some(asked), Some(own)) if asked != own => bail!(
+            "{}: the model was trained in the {own} frame; --frame {asked} would score it on {asked}-frame windows \
+             (pass --frame {own}, or leave --frame out)",
+            args.predictor
+        ),
+        (Some(asked), _) => Ok(asked),
+        (None, own) => Ok(own.unwrap_or(FrameConvention::Local)),
+    }
+}
+
 /// `safehri eval`.
 pub fn eval(args: EvalArgs) -> Result<()> {
     let (source, subject) = eval_source(&args)?;
@@ -111,12 +127,13 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         return eval_scored(&args, source.as_ref(), subject, actions);
     }
     let predictor = predictor_from_spec(&args.predictor)?;
+    let frame = eval_frame(&args, predictor.as_ref())?;
     let config = EvalConfig {
         subject,
         actions,
         protocol: args.protocol,
         joints: args.joints,
-        frame: args.frame,
+        frame,
         horizons_ms: args.horizons_ms,
         observed: args.observed,
         predicted: args.predicted,
@@ -137,9 +154,11 @@ fn eval_scored(
     subject: String,
     actions: Vec<String>,
 ) -> Result<()> {
-    let predictor = safehri::predict::registry::load_learned(Path::new(&args.predictor))
-        .context("--umd and --oms need a learned model folder as --predictor")?;
+    let predictor = safehri::predict::registry::load_learned(Path::new(&args.predictor)).context(
+        "--umd and --oms need a learned model (a model folder or an .onnx file) as --predictor",
+    )?;
     let meta = predictor.meta().clone();
+    let frame = eval_frame(args, &predictor)?;
     let umd = if args.umd {
         Some(meta.umd.as_ref().ok_or_else(|| {
             anyhow::anyhow!(
@@ -161,7 +180,7 @@ fn eval_scored(
         );
     }
     let threshold = umd.map(|u| u.threshold);
-    if args.samples < 2 && meta.net.kind == ModelKind::Fmp {
+    if args.samples < 2 && predictor.is_stochastic() {
         bail!("--umd and --oms need several samples: pass e.g. --samples 64");
     }
     for &h in &args.horizons_ms {
@@ -176,7 +195,7 @@ fn eval_scored(
         subjects: vec![subject.clone()],
         actions,
         protocol: args.protocol,
-        frame: args.frame,
+        frame,
         joints: args.joints,
         observed: args.observed,
         predicted: args.predicted,
@@ -195,7 +214,7 @@ fn eval_scored(
         if args.umd { "+UMD" } else { "" },
         if args.oms { "+OMS" } else { "" }
     );
-    let report = scored_report(args, source, subject, name, &t, skipped);
+    let report = scored_report(args, source, subject, frame, name, &t, skipped);
     print!("{}", format_table(&report));
     if args.umd {
         print_rejection(&t, threshold);
@@ -225,6 +244,7 @@ fn scored_report(
     args: &EvalArgs,
     source: &dyn MotionSource,
     subject: String,
+    frame: FrameConvention,
     predictor: String,
     t: &ScoredTable,
     skipped: Vec<String>,
@@ -233,7 +253,7 @@ fn scored_report(
         protocol: args.protocol.to_string(),
         subject,
         joints: args.joints.len(),
-        frame: args.frame.to_string(),
+        frame: frame.to_string(),
         predictor,
         horizons_ms: args.horizons_ms.clone(),
         per_action: PerAction(t.per_action.clone()),

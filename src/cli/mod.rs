@@ -11,6 +11,7 @@ mod bench;
 mod data;
 mod eval;
 mod experiment;
+mod export;
 mod replay;
 mod robot;
 mod scenario;
@@ -58,6 +59,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Computes a model's UMD threshold (95th percentile of D over training windows) into its metadata.
     Calibrate(train::CalibrateArgs),
+    /// Writes a model folder's weights, normalisation and calibration as JSON (for a PyTorch twin and ONNX export).
+    ExportWeights(export::ExportWeightsArgs),
     /// The paper's experiments that need more than one `eval` (Table 1, uncertainty figures).
     #[command(subcommand)]
     Experiment(experiment::ExperimentCommand),
@@ -78,6 +81,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(args) => scenario::check(args),
         Command::Train(args) => train::train(args),
         Command::Calibrate(args) => train::calibrate(args),
+        Command::ExportWeights(args) => export::export_weights(args),
         Command::Experiment(cmd) => experiment::experiment(cmd),
     }
 }

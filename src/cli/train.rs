@@ -110,7 +110,7 @@ pub struct TrainArgs {
 pub struct CalibrateArgs {
     #[command(flatten)]
     pub data: DataArgs,
-    /// Model folder.
+    /// Model folder, or an `.onnx` file (its calibration goes to `<file>.json`).
     #[arg(long)]
     pub predictor: PathBuf,
     /// Stride between training windows, frames.
@@ -272,13 +272,18 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
             100.0 * sc.target
         );
     }
-    let mut meta = model_file::read_meta(&args.predictor)?;
-    meta.umd = Some(cal);
-    meta.sigma_calibration = calibration.sigma;
-    model_file::write_meta(&args.predictor, &meta)?;
-    println!(
-        "written to {}",
-        args.predictor.join(model_file::META_FILE).display()
-    );
+    let written = if safehri::predict::onnx::is_onnx(&args.predictor) {
+        let mut meta = meta;
+        meta.umd = Some(cal);
+        meta.sigma_calibration = calibration.sigma;
+        safehri::predict::onnx::write_calibration(&args.predictor, &meta)?
+    } else {
+        let mut meta = model_file::read_meta(&args.predictor)?;
+        meta.umd = Some(cal);
+        meta.sigma_calibration = calibration.sigma;
+        model_file::write_meta(&args.predictor, &meta)?;
+        args.predictor.join(model_file::META_FILE)
+    };
+    println!("written to {}", written.display());
     Ok(())
 }

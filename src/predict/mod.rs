@@ -8,6 +8,7 @@ pub mod fmp;
 pub mod input;
 pub mod model_file;
 pub mod oms;
+pub mod onnx;
 pub mod registry;
 pub mod selector;
 pub mod seq2seq;
@@ -145,6 +146,12 @@ pub trait Predictor: Send + Sync {
 
     /// The joint set the predictor works on, or `None` if it takes any.
     fn joint_set(&self) -> Option<JointSet> {
+        None
+    }
+
+    /// The root convention it was trained in (a learned model), or `None`
+    /// for a model-free predictor that works in either.
+    fn frame(&self) -> Option<crate::motion::FrameConvention> {
         None
     }
 

@@ -437,8 +437,19 @@ fn forecaster(
         _ => None,
     };
     let learned = path
-        .map(|p| ctx.model(&p).map_err(model_error))
+        .as_ref()
+        .map(|p| ctx.model(p).map_err(model_error))
         .transpose()?;
+    // A root-relative model predicts poses, not where the person goes.
+    if let (Some(p), Some(m)) = (&path, &learned)
+        && m.meta().net.frame == crate::motion::FrameConvention::Local
+    {
+        return Err(model_error(format!(
+            "{}: trained in the local frame (root-relative: it predicts poses, not where the person goes); \
+             the runner needs a global-frame model (e.g. models/fmp-default)",
+            p.display()
+        )));
+    }
     let selector = match (recipe.obstacles, &learned) {
         (ObstacleRule::GatedOmsSample, Some(m)) => {
             let umd = m.meta().umd.as_ref().ok_or_else(|| {

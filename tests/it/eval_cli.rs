@@ -195,6 +195,26 @@ fn bad_flags_fail_with_a_clear_message() {
             ],
             "calibrated over 50 predicted frames",
         ),
+        (
+            vec![
+                "eval",
+                "--synthetic",
+                "--predictor",
+                "models/fmp-default",
+                "--frame",
+                "local",
+            ],
+            "the model was trained in the global frame; --frame local",
+        ),
+        (
+            vec![
+                "eval",
+                "--synthetic",
+                "--predictor",
+                "tests/fixtures/onnx/gru-point-lbr0.onnx",
+            ],
+            "gru-point-lbr0.onnx: GRU node",
+        ),
     ] {
         let out = safehri().args(&args).output().unwrap();
         assert!(!out.status.success(), "{args:?} should fail");

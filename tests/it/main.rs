@@ -16,6 +16,7 @@ mod plan;
 mod plots;
 mod predict_fmp;
 mod predict_model_file;
+mod predict_onnx;
 mod predict_training;
 mod protocol_vectors;
 mod record;

@@ -237,7 +237,7 @@ fn native_inference_equals_the_burn_forward() {
         }
         p = safehri::predict::fmp::LearnedPredictor::from_parts(
             "x".into(),
-            p.net().clone(),
+            p.net().expect("a burn model").clone(),
             meta,
             Device::flex(),
             Backend::Flex,
@@ -253,7 +253,7 @@ fn native_inference_equals_the_burn_forward() {
         let rows = if kind == ModelKind::Fmp { 5 } else { 1 };
         let masks = McMasks::for_prediction(&p.meta().net, 77, rows);
         let (mb, sb) = p.forward_burn(&local, 50, &masks);
-        let (mn, sn) = p.forward_local(&local, 50, rows, 77);
+        let (mn, sn) = p.forward_local(&local, 50, rows, 77).unwrap();
         assert_eq!(mb.len(), mn.len());
         let max_diff = mb
             .iter()

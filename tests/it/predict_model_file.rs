@@ -13,8 +13,9 @@ fn saved(kind: ModelKind, hidden: usize) -> (tempfile::TempDir, ModelMeta, Net) 
     let dir = tempfile::tempdir().unwrap();
     let p = random_predictor(kind, hidden, Backend::Flex).unwrap();
     let mut meta = p.meta().clone();
-    model_file::save(dir.path(), p.net(), &mut meta).unwrap();
-    (dir, meta, p.net().clone())
+    let net = p.net().expect("a burn model").clone();
+    model_file::save(dir.path(), &net, &mut meta).unwrap();
+    (dir, meta, net)
 }
 
 #[test]

@@ -405,3 +405,39 @@ fn a_time_jitter_gives_each_seed_its_own_moment_and_every_condition_the_same() {
     let again = episode(&spec, Condition::None, 1, &EpisodeOptions::default());
     assert_eq!(strip(&c), strip(&again));
 }
+
+#[test]
+fn the_exported_shipped_fmp_runs_the_episode_the_native_model_runs() {
+    // models/fmp-default.onnx: models/fmp-default through the ONNX contract
+    // (safehri export-weights, then benches/fmp_torch.py --export-onnx),
+    // with its calibration file.
+    let native = demo(5.0);
+    let mut onnx = native.clone();
+    onnx.predictor.model = Some(root().join("models/fmp-default.onnx"));
+    for c in [Condition::BnnMean, Condition::BnnOms] {
+        let a = episode(&native, c, 3, &EpisodeOptions::default());
+        let b = episode(&onnx, c, 3, &EpisodeOptions::default());
+        assert!(a.replans > 0);
+        assert_eq!(deterministic_part(&a), deterministic_part(&b), "{c}");
+    }
+}
+
+#[test]
+fn a_root_relative_model_is_refused_by_the_runner() {
+    use safehri::predict::fmp::config::ModelKind;
+    use safehri::predict::fmp::training::Backend;
+    use safehri::predict::model_file;
+    let dir = tempfile::tempdir().unwrap();
+    let p =
+        safehri::predict::fmp::bench::random_predictor(ModelKind::Fmp, 8, Backend::Flex).unwrap();
+    let mut meta = p.meta().clone();
+    meta.net.frame = safehri::motion::FrameConvention::Local;
+    model_file::save(dir.path(), p.net().unwrap(), &mut meta).unwrap();
+    let mut spec = demo(1.0);
+    spec.predictor.model = Some(dir.path().to_owned());
+    let err = setup_error(&spec, Condition::BnnMean).to_string();
+    assert!(
+        err.contains("trained in the local frame") && err.contains("global-frame model"),
+        "{err}"
+    );
+}

@@ -109,7 +109,7 @@ pub fn bench_predict(
     samples: usize,
     iters: usize,
     model: String,
-) -> PredictBench {
+) -> Result<PredictBench, crate::predict::PredictError> {
     let cfg = &predictor.meta().net;
     let obs = test_observation(cfg.observed);
     let req = PredictRequest {
@@ -118,7 +118,7 @@ pub fn bench_predict(
         seed: 7,
     };
     for _ in 0..3 {
-        let _ = predictor.predict_timed(&obs, &req);
+        predictor.predict_timed(&obs, &req)?;
     }
     let mut total = Vec::with_capacity(iters);
     let mut fwd = Vec::with_capacity(iters);
@@ -128,14 +128,11 @@ pub fn bench_predict(
             ..req
         };
         let t = Instant::now();
-        let timing = predictor
-            .predict_timed(&obs, &req)
-            .map(|(_, t)| t)
-            .unwrap_or_default();
+        let (_, timing) = predictor.predict_timed(&obs, &req)?;
         total.push(t.elapsed().as_secs_f64() * 1e3);
         fwd.push(timing.forward_ms);
     }
-    PredictBench {
+    Ok(PredictBench {
         median_ms: percentile(&mut total.clone(), 0.5),
         p95_ms: percentile(&mut total, 0.95),
         forward_median_ms: percentile(&mut fwd, 0.5),
@@ -148,7 +145,7 @@ pub fn bench_predict(
         iters: iters.max(1),
         threads: rayon::current_num_threads(),
         model,
-    }
+    })
 }
 
 /// Result of `safehri bench train`.

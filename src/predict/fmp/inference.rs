@@ -1,7 +1,8 @@
 //! Inference: a trained model folder as a [`Predictor`]. N samples are drawn
 //! in one batched forward pass (the observation repeated N times, one set of
 //! MC-dropout masks per row, the same mask code as training); outputs go
-//! back from the working frame to the world frame.
+//! back from the working frame to the world frame. An ONNX file in the
+//! predictor contract takes the same path with tract as its forward pass.
 
 use std::path::Path;
 use std::time::Instant;
@@ -18,6 +19,7 @@ use super::native::NativeNet;
 use super::training::Backend;
 use crate::motion::{JointSet, Motion};
 use crate::predict::model_file::{self, ModelFileError, ModelMeta};
+use crate::predict::onnx::{self, OnnxNet};
 use crate::predict::{PredictError, PredictRequest, Prediction, Predictor};
 
 /// Which implementation runs the forward pass at inference.
@@ -29,6 +31,8 @@ pub enum Engine {
     Native,
     /// burn's forward on the model's device (the reference; GPUs).
     Burn,
+    /// tract, for an ONNX file (not selectable for a model folder).
+    Onnx,
 }
 
 impl std::str::FromStr for Engine {
@@ -42,16 +46,28 @@ impl std::str::FromStr for Engine {
     }
 }
 
-/// A trained FMP or Seq2Seq model, ready to predict.
+/// A trained FMP or Seq2Seq model, or an ONNX file in the predictor
+/// contract ([`crate::predict::onnx`]), ready to predict.
 #[derive(Debug)]
 pub struct LearnedPredictor {
     name: String,
-    net: Net,
     meta: ModelMeta,
-    device: Device,
-    norm: NormTensors,
     backend: Backend,
-    native: Option<NativeNet>,
+    network: Network,
+}
+
+/// What runs the forward pass.
+#[derive(Debug)]
+enum Network {
+    /// A model folder's burn network, with the native CPU path when in use.
+    Burn {
+        net: Net,
+        device: Device,
+        norm: NormTensors,
+        native: Option<NativeNet>,
+    },
+    /// An ONNX file, run by tract.
+    Onnx(OnnxNet),
 }
 
 /// Timings of one prediction, milliseconds.
@@ -73,19 +89,30 @@ impl PredictTiming {
 }
 
 impl LearnedPredictor {
-    /// Loads a model folder onto `backend`.
-    pub fn load(folder: &Path, backend: Backend) -> Result<Self, ModelFileError> {
+    /// Loads a model folder onto `backend`, or an `.onnx` file (run by
+    /// tract on the CPU whatever the backend).
+    pub fn load(path: &Path, backend: Backend) -> Result<Self, ModelFileError> {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| path.display().to_string());
+        if onnx::is_onnx(path) {
+            let (net, bytes, fnv) = OnnxNet::load(path)?;
+            let meta = net.meta(bytes, &fnv)?;
+            return Ok(LearnedPredictor {
+                name,
+                meta,
+                backend,
+                network: Network::Onnx(net),
+            });
+        }
         let device = backend
             .device()
             .map_err(|problem| ModelFileError::Invalid {
-                path: folder.to_owned(),
+                path: path.to_owned(),
                 problem,
             })?;
-        let (net, meta) = model_file::load(folder, &device)?;
-        let name = folder
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| folder.display().to_string());
+        let (net, meta) = model_file::load(path, &device)?;
         Ok(Self::from_parts(name, net, meta, device, backend))
     }
 
@@ -103,34 +130,39 @@ impl LearnedPredictor {
             .ok()
             .and_then(|e| e.parse().ok())
             .unwrap_or(Engine::Native);
-        let cpu = matches!(backend, Backend::Flex | Backend::Ndarray);
-        let native = (cpu && engine == Engine::Native)
-            .then(|| NativeNet::from_net(&net, &meta.norm, &meta.net));
         LearnedPredictor {
             name,
-            net,
             meta,
-            device,
-            norm,
             backend,
-            native,
+            network: Network::Burn {
+                net,
+                device,
+                norm,
+                native: None,
+            },
         }
+        .with_engine(engine)
     }
 
-    /// The same predictor with another inference engine (`Native` only on CPU backends).
+    /// The same predictor with another inference engine (`Native` only on
+    /// CPU backends; an ONNX file keeps tract).
     pub fn with_engine(mut self, engine: Engine) -> Self {
         let cpu = matches!(self.backend, Backend::Flex | Backend::Ndarray);
-        self.native = (cpu && engine == Engine::Native)
-            .then(|| NativeNet::from_net(&self.net, &self.meta.norm, &self.meta.net));
+        if let Network::Burn { net, native, .. } = &mut self.network {
+            *native = (cpu && engine == Engine::Native)
+                .then(|| NativeNet::from_net(net, &self.meta.norm, &self.meta.net));
+        }
         self
     }
 
     /// The engine in use.
     pub fn engine(&self) -> Engine {
-        if self.native.is_some() {
-            Engine::Native
-        } else {
-            Engine::Burn
+        match &self.network {
+            Network::Burn {
+                native: Some(_), ..
+            } => Engine::Native,
+            Network::Burn { .. } => Engine::Burn,
+            Network::Onnx(_) => Engine::Onnx,
         }
     }
 
@@ -146,9 +178,20 @@ impl LearnedPredictor {
         self
     }
 
-    /// The network (for exporting weights).
-    pub fn net(&self) -> &Net {
-        &self.net
+    /// The burn network (for exporting weights); `None` for an ONNX file.
+    pub fn net(&self) -> Option<&Net> {
+        match &self.network {
+            Network::Burn { net, .. } => Some(net),
+            Network::Onnx(_) => None,
+        }
+    }
+
+    /// The ONNX network; `None` for a model folder.
+    pub fn onnx(&self) -> Option<&OnnxNet> {
+        match &self.network {
+            Network::Onnx(n) => Some(n),
+            Network::Burn { .. } => None,
+        }
     }
 
     /// The backend it runs on.
@@ -156,40 +199,63 @@ impl LearnedPredictor {
         self.backend
     }
 
+    /// Whether it draws several samples (MC dropout): a model folder's FMP,
+    /// or an ONNX file with dropout-mask inputs.
+    pub fn is_stochastic(&self) -> bool {
+        match &self.network {
+            Network::Burn { .. } => self.meta.net.kind == ModelKind::Fmp,
+            Network::Onnx(n) => !n.contract().masks.is_empty(),
+        }
+    }
+
     /// The raw forward pass for `samples` rows of one observation in the
     /// working frame (`[observed, 51]` f32): means and σ `[samples, frames, 51]`
-    /// as flat vectors (σ empty for Seq2Seq).
+    /// as flat vectors (σ empty without one).
     pub fn forward_local(
         &self,
         local: &[f32],
         frames: usize,
         samples: usize,
         seed: u64,
-    ) -> (Vec<f32>, Vec<f32>) {
-        let masks = McMasks::for_prediction(&self.meta.net, seed, samples);
-        if let Some(native) = &self.native {
-            return native.forward(local, &masks, frames);
+    ) -> Result<(Vec<f32>, Vec<f32>), PredictError> {
+        match &self.network {
+            Network::Onnx(n) => n.forward(local, &n.draw_masks(seed, samples), samples, frames),
+            Network::Burn { native, .. } => {
+                let masks = McMasks::for_prediction(&self.meta.net, seed, samples);
+                Ok(match native {
+                    Some(native) => native.forward(local, &masks, frames),
+                    None => self.forward_burn(local, frames, &masks),
+                })
+            }
         }
-        self.forward_burn(local, frames, &masks)
     }
 
     /// burn's forward pass for the rows of `masks` (the reference the native
     /// path is tested against).
+    ///
+    /// # Panics
+    /// On an ONNX predictor (it has no burn network).
     pub fn forward_burn(
         &self,
         local: &[f32],
         frames: usize,
         masks: &McMasks,
     ) -> (Vec<f32>, Vec<f32>) {
+        let Network::Burn {
+            net, device, norm, ..
+        } = &self.network
+        else {
+            panic!("forward_burn on an ONNX predictor");
+        };
         let samples = masks.batch;
         let o = local.len() / COORDS;
         let mut rows = Vec::with_capacity(local.len() * samples);
         for _ in 0..samples {
             rows.extend_from_slice(local);
         }
-        let obs = Tensor::<3>::from_data(TensorData::new(rows, [samples, o, COORDS]), &self.device);
-        let masks = masks.to_tensors(&self.meta.net, &self.device);
-        let out = self.net.forward(obs, &masks, &self.norm, frames);
+        let obs = Tensor::<3>::from_data(TensorData::new(rows, [samples, o, COORDS]), device);
+        let masks = masks.to_tensors(&self.meta.net, device);
+        let out = net.forward(obs, &masks, norm, frames);
         let mean = out.mean.into_data().try_to_vec::<f32>().unwrap_or_default();
         let sigma = out
             .sigma
@@ -227,13 +293,13 @@ impl LearnedPredictor {
         let t0 = Instant::now();
         let observed = observed.slice(observed.frames() - o..observed.frames());
         let (local, anchor) = observation_to_local(&observed, self.meta.net.yaw_align);
-        let samples = if self.meta.net.kind == ModelKind::Seq2Seq {
-            1
-        } else {
+        let samples = if self.is_stochastic() {
             request.samples
+        } else {
+            1
         };
         let t1 = Instant::now();
-        let (mean, sigma) = self.forward_local(&local, request.frames, samples, request.seed);
+        let (mean, sigma) = self.forward_local(&local, request.frames, samples, request.seed)?;
         let t2 = Instant::now();
         let f = request.frames;
         let to_motion = |s: usize| {
@@ -289,6 +355,10 @@ impl Predictor for LearnedPredictor {
 
     fn joint_set(&self) -> Option<JointSet> {
         Some(JointSet::J17)
+    }
+
+    fn frame(&self) -> Option<crate::motion::FrameConvention> {
+        Some(self.meta.net.frame)
     }
 
     fn predict(

@@ -46,7 +46,10 @@ pub fn sample_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn bernoulli(rng: &mut ChaCha8Rng, p: f64, n: usize, out: &mut Vec<f32>) {
+/// Appends `n` inverted-dropout mask values to `out`: each `0` with
+/// probability `p`, else `1/(1-p)` (all `1` when `p` is 0; one draw per
+/// value either way, so the stream advances the same).
+pub fn bernoulli(rng: &mut ChaCha8Rng, p: f64, n: usize, out: &mut Vec<f32>) {
     let keep = (1.0 / (1.0 - p)) as f32;
     for _ in 0..n {
         let u: f64 = rng.random();

@@ -1,0 +1,814 @@
+//! Predictors brought as ONNX files (the contract of `examples/onnx/README.md`),
+//! run by tract (pure Rust, no native runtime).
+//!
+//! The contract, checked on load (every failure names the file and the tensor,
+//! node or metadata key):
+//!
+//! - metadata `safehri.contract` = `"1"`;
+//! - input `observed`, float32 `[N, T, 17, 3]`: the observed window (T frames
+//!   at 25 fps, the 17-joint set, metres) in the working frame, the same
+//!   window on each of the N rows;
+//! - optional inputs `mask_<name>`, float32 `[N, W]`, each with metadata
+//!   `safehri.dropout.mask_<name>` = p: safehri fills them with inverted
+//!   dropout masks (0, or 1/(1-p)), one draw per row from that sample's own
+//!   seed stream, in the order the inputs are declared;
+//! - output `mean`, float32 `[N, F, 17, 3]` (F frames, same frame), and
+//!   optionally `sigma` of the same shape (σ per coordinate, metres);
+//! - every `GRU` node has `linear_before_reset = 1` (PyTorch's `nn.GRU`).
+//!
+//! Optional metadata: `safehri.yaw_align` (`true`, the default, or `false`),
+//! `safehri.frame` (`global`, the default, or `local`), and
+//! `safehri.train_subjects` / `safehri.train_actions` (comma lists, what
+//! `safehri calibrate` draws its windows from). `safehri calibrate` writes
+//! its results beside the file, `<file>.json`, bound to the file by its size
+//! and checksum.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tract_onnx::pb;
+use tract_onnx::prelude::*;
+
+use super::PredictError;
+use super::fmp::config::{COORDS, JOINTS, ModelKind, NetConfig};
+use super::fmp::masks::{bernoulli, sample_seed};
+use super::fmp::model::NormStats;
+use super::model_file::{
+    FORMAT, ModelFileError, ModelMeta, TrainingInfo, VERSION as META_VERSION, fnv1a64,
+};
+use super::oms::OmsConfig;
+use super::sigma_cal::SigmaCalibration;
+use super::umd::UmdCalibration;
+use crate::motion::FrameConvention;
+
+/// The contract version this build reads.
+pub const CONTRACT: &str = "1";
+/// The observed-window input.
+pub const OBSERVED: &str = "observed";
+/// The prefix of dropout-mask inputs.
+pub const MASK_PREFIX: &str = "mask_";
+/// The mean output.
+pub const MEAN: &str = "mean";
+/// The optional σ output.
+pub const SIGMA: &str = "sigma";
+/// The `format` of a calibration file.
+pub const CALIBRATION_FORMAT: &str = "safehri-onnx-calibration";
+/// Training subjects assumed when the file does not name them.
+pub const DEFAULT_TRAIN_SUBJECTS: [&str; 5] = ["S1", "S6", "S7", "S8", "S9"];
+
+/// Whether `path` names an ONNX file (by its extension).
+pub fn is_onnx(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("onnx"))
+}
+
+/// Where `safehri calibrate` keeps an ONNX model's calibration: `<file>.json`.
+pub fn calibration_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".json");
+    PathBuf::from(s)
+}
+
+/// One dropout-mask input.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaskInput {
+    /// Its name (`mask_...`).
+    pub name: String,
+    /// Values per row.
+    pub width: usize,
+    /// Dropout probability.
+    pub p: f64,
+}
+
+/// What an ONNX file declares under the contract.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Contract {
+    /// Observed frames T.
+    pub observed: usize,
+    /// Predicted frames F (the most a request may ask).
+    pub predicted: usize,
+    /// Rows per run when the file fixes N; `None` when N is symbolic.
+    pub rows: Option<usize>,
+    /// The mask inputs, in declaration order.
+    pub masks: Vec<MaskInput>,
+    /// Whether there is a `sigma` output.
+    pub sigma: bool,
+    /// Whether the working frame is yaw-aligned.
+    pub yaw_align: bool,
+    /// The root convention the model was trained in.
+    pub frame: FrameConvention,
+    /// Training subjects (for `safehri calibrate`).
+    pub train_subjects: Vec<String>,
+    /// Training actions.
+    pub train_actions: Vec<String>,
+}
+
+/// The calibration file beside an ONNX model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OnnxCalibration {
+    /// Always [`CALIBRATION_FORMAT`].
+    pub format: String,
+    /// 1.
+    pub version: u32,
+    /// Size of the ONNX file it belongs to.
+    pub onnx_bytes: u64,
+    /// FNV-1a 64 of that file, hex.
+    pub onnx_fnv1a64: String,
+    /// The UMD threshold.
+    pub umd: Option<UmdCalibration>,
+    /// OMS parameters.
+    pub oms: OmsConfig,
+    /// The σ factor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_calibration: Option<SigmaCalibration>,
+}
+
+fn invalid(path: &Path, problem: impl Into<String>) -> ModelFileError {
+    ModelFileError::Invalid {
+        path: path.to_owned(),
+        problem: problem.into(),
+    }
+}
+
+/// A dimension of a declared shape: a number, a symbol, or absent.
+#[derive(Clone, Debug, PartialEq)]
+enum Dim {
+    Fixed(usize),
+    Symbol,
+}
+
+fn tensor_shape(path: &Path, v: &pb::ValueInfoProto) -> Result<Vec<Dim>, ModelFileError> {
+    use pb::tensor_shape_proto::dimension::Value;
+    let what = |p: &str| invalid(path, format!("tensor '{}': {p}", v.name));
+    let Some(pb::type_proto::Value::TensorType(t)) =
+        v.r#type.as_ref().and_then(|t| t.value.as_ref())
+    else {
+        return Err(what("is not a tensor"));
+    };
+    if t.elem_type != pb::tensor_proto::DataType::Float as i32 {
+        return Err(what(&format!(
+            "element type {} where the contract has float32 (1)",
+            t.elem_type
+        )));
+    }
+    let Some(shape) = &t.shape else {
+        return Err(what("has no declared shape"));
+    };
+    shape
+        .dim
+        .iter()
+        .map(|d| match &d.value {
+            Some(Value::DimValue(k)) if *k > 0 => Ok(Dim::Fixed(*k as usize)),
+            Some(Value::DimParam(_)) | None => Ok(Dim::Symbol),
+            Some(Value::DimValue(k)) => Err(what(&format!("dimension {k} is not positive"))),
+        })
+        .collect()
+}
+
+fn shape_text(dims: &[Dim]) -> String {
+    let parts: Vec<String> = dims
+        .iter()
+        .map(|d| match d {
+            Dim::Fixed(k) => k.to_string(),
+            Dim::Symbol => "?".into(),
+        })
+        .collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// Checks `[N, K, 17, 3]` with K fixed; returns (N, K).
+fn window_shape(
+    path: &Path,
+    v: &pb::ValueInfoProto,
+    k_name: &str,
+) -> Result<(Dim, usize), ModelFileError> {
+    let dims = tensor_shape(path, v)?;
+    match dims.as_slice() {
+        [n, Dim::Fixed(k), Dim::Fixed(j), Dim::Fixed(3)] if *j == JOINTS => Ok((n.clone(), *k)),
+        _ => Err(invalid(
+            path,
+            format!(
+                "tensor '{}' has shape {}; the contract has [N, {k_name}, {JOINTS}, 3] with {k_name} fixed",
+                v.name,
+                shape_text(&dims)
+            ),
+        )),
+    }
+}
+
+/// Every GRU node, in the graph and its subgraphs, must compute PyTorch's
+/// `linear_before_reset = 1` variant.
+fn check_gru_nodes(path: &Path, graph: &pb::GraphProto) -> Result<(), ModelFileError> {
+    for node in &graph.node {
+        if node.op_type == "GRU" {
+            let lbr = node
+                .attribute
+                .iter()
+                .find(|a| a.name == "linear_before_reset")
+                .map_or(0, |a| a.i);
+            if lbr != 1 {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "GRU node '{}' has linear_before_reset = {lbr}; the contract needs 1 (PyTorch's nn.GRU applies \
+                         the reset gate after the recurrent product; an exporter that writes 0 gives wrong numbers: \
+                         export with torch.onnx.export(..., dynamo=False))",
+                        node.name
+                    ),
+                ));
+            }
+        }
+        for a in &node.attribute {
+            for g in a.g.iter().chain(&a.graphs) {
+                check_gru_nodes(path, g)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn list(value: Option<&String>, default: &[&str]) -> Vec<String> {
+    match value {
+        Some(v) => v
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
+        None => default.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// Reads and checks the contract of a decoded ONNX file.
+pub fn read_contract(path: &Path, proto: &pb::ModelProto) -> Result<Contract, ModelFileError> {
+    let meta: BTreeMap<&str, &String> = proto
+        .metadata_props
+        .iter()
+        .map(|e| (e.key.as_str(), &e.value))
+        .collect();
+    match meta.get("safehri.contract") {
+        Some(v) if v.as_str() == CONTRACT => {}
+        Some(v) => {
+            return Err(invalid(
+                path,
+                format!(
+                    "metadata safehri.contract = {v:?}; this build reads contract \"{CONTRACT}\""
+                ),
+            ));
+        }
+        None => {
+            return Err(invalid(
+                path,
+                "metadata has no safehri.contract: not a safehri predictor (see examples/onnx/README.md; \
+                 benches/fmp_torch.py --export-onnx writes one)",
+            ));
+        }
+    }
+    let graph = proto
+        .graph
+        .as_ref()
+        .ok_or_else(|| invalid(path, "the file has no graph"))?;
+    check_gru_nodes(path, graph)?;
+    let initializers: HashSet<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
+    let inputs: Vec<&pb::ValueInfoProto> = graph
+        .input
+        .iter()
+        .filter(|v| !initializers.contains(v.name.as_str()))
+        .collect();
+    let names = |vs: &[&pb::ValueInfoProto]| {
+        vs.iter()
+            .map(|v| format!("'{}'", v.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let observed = inputs
+        .iter()
+        .find(|v| v.name == OBSERVED)
+        .ok_or_else(|| {
+            invalid(
+                path,
+                format!(
+                    "no input named '{OBSERVED}' (the inputs are {}); the contract has '{OBSERVED}' [N, T, {JOINTS}, 3]",
+                    names(&inputs)
+                ),
+            )
+        })?;
+    let (n_obs, t) = window_shape(path, observed, "T")?;
+    if t < 3 {
+        return Err(invalid(
+            path,
+            format!("tensor '{OBSERVED}': T = {t} observed frames; at least 3 are needed"),
+        ));
+    }
+    let mut rows = match n_obs {
+        Dim::Fixed(k) => Some(k),
+        Dim::Symbol => None,
+    };
+    let mut agree_rows = |name: &str, n: &Dim| -> Result<(), ModelFileError> {
+        if let Dim::Fixed(k) = n {
+            match rows {
+                Some(r) if r != *k => {
+                    return Err(invalid(
+                        path,
+                        format!("tensor '{name}' has {k} rows where '{OBSERVED}' has {r}"),
+                    ));
+                }
+                _ => rows = Some(*k),
+            }
+        }
+        Ok(())
+    };
+    let mut masks = Vec::new();
+    for v in &inputs {
+        if v.name == OBSERVED {
+            continue;
+        }
+        if !v.name.starts_with(MASK_PREFIX) {
+            return Err(invalid(
+                path,
+                format!(
+                    "input '{}' is not in the contract (inputs: '{OBSERVED}' and '{MASK_PREFIX}*' dropout masks)",
+                    v.name
+                ),
+            ));
+        }
+        let dims = tensor_shape(path, v)?;
+        let [n, Dim::Fixed(w)] = dims.as_slice() else {
+            return Err(invalid(
+                path,
+                format!(
+                    "tensor '{}' has shape {}; a mask is [N, W] with W fixed",
+                    v.name,
+                    shape_text(&dims)
+                ),
+            ));
+        };
+        agree_rows(&v.name, n)?;
+        let key = format!("safehri.dropout.{}", v.name);
+        let p = meta
+            .get(key.as_str())
+            .ok_or_else(|| {
+                invalid(
+                    path,
+                    format!("mask input '{}' has no metadata {key}", v.name),
+                )
+            })?
+            .parse::<f64>()
+            .ok()
+            .filter(|p| (0.0..1.0).contains(p))
+            .ok_or_else(|| {
+                invalid(
+                    path,
+                    format!("metadata {key} is not a probability in [0, 1)"),
+                )
+            })?;
+        masks.push(MaskInput {
+            name: v.name.clone(),
+            width: *w,
+            p,
+        });
+    }
+    let mean = graph
+        .output
+        .iter()
+        .find(|v| v.name == MEAN)
+        .ok_or_else(|| {
+            invalid(
+                path,
+                format!("no output named '{MEAN}'; the contract has '{MEAN}' [N, F, {JOINTS}, 3]"),
+            )
+        })?;
+    let (n_mean, f) = window_shape(path, mean, "F")?;
+    agree_rows(MEAN, &n_mean)?;
+    let sigma = match graph.output.iter().find(|v| v.name == SIGMA) {
+        Some(s) => {
+            let (n_s, fs) = window_shape(path, s, "F")?;
+            agree_rows(SIGMA, &n_s)?;
+            if fs != f {
+                return Err(invalid(
+                    path,
+                    format!("tensor '{SIGMA}' has {fs} frames where '{MEAN}' has {f}"),
+                ));
+            }
+            true
+        }
+        None => false,
+    };
+    if let Some(other) = graph
+        .output
+        .iter()
+        .find(|v| v.name != MEAN && v.name != SIGMA)
+    {
+        return Err(invalid(
+            path,
+            format!(
+                "output '{}' is not in the contract (outputs: '{MEAN}' and optionally '{SIGMA}')",
+                other.name
+            ),
+        ));
+    }
+    let yaw_align = match meta.get("safehri.yaw_align").map(|s| s.as_str()) {
+        None | Some("true") | Some("1") => true,
+        Some("false") | Some("0") => false,
+        Some(v) => {
+            return Err(invalid(
+                path,
+                format!("metadata safehri.yaw_align = {v:?}; expected true or false"),
+            ));
+        }
+    };
+    let frame = match meta.get("safehri.frame") {
+        None => FrameConvention::Global,
+        Some(v) => v
+            .parse()
+            .map_err(|e: String| invalid(path, format!("metadata safehri.frame: {e}")))?,
+    };
+    Ok(Contract {
+        observed: t,
+        predicted: f,
+        rows,
+        masks,
+        sigma,
+        yaw_align,
+        frame,
+        train_subjects: list(
+            meta.get("safehri.train_subjects").copied(),
+            &DEFAULT_TRAIN_SUBJECTS,
+        ),
+        train_actions: list(
+            meta.get("safehri.train_actions").copied(),
+            &crate::motion::ACTIONS,
+        ),
+    })
+}
+
+/// An ONNX predictor network: the checked contract and tract's plans, one
+/// per row count (built on first use).
+pub struct OnnxNet {
+    path: PathBuf,
+    contract: Contract,
+    model: InferenceModel,
+    plans: Mutex<HashMap<usize, Arc<TypedRunnableModel>>>,
+}
+
+impl std::fmt::Debug for OnnxNet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OnnxNet")
+            .field("path", &self.path)
+            .field("contract", &self.contract)
+            .finish_non_exhaustive()
+    }
+}
+
+impl OnnxNet {
+    /// Reads `path`, checks the contract and builds the graph; returns the
+    /// network with the file's size and checksum.
+    pub fn load(path: &Path) -> Result<(Self, u64, String), ModelFileError> {
+        use prost_decode::decode_model;
+        let bytes = std::fs::read(path).map_err(|source| ModelFileError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let proto =
+            decode_model(&bytes).map_err(|e| invalid(path, format!("not an ONNX model: {e}")))?;
+        let contract = read_contract(path, &proto)?;
+        let mut model = tract_onnx::onnx()
+            .model_for_proto_model(&proto)
+            .map_err(|e| invalid(path, format!("tract cannot read the graph: {e:#}")))?;
+        let outputs: Vec<&str> = if contract.sigma {
+            vec![MEAN, SIGMA]
+        } else {
+            vec![MEAN]
+        };
+        model
+            .select_outputs_by_name(&outputs)
+            .map_err(|e| invalid(path, format!("outputs: {e:#}")))?;
+        let net = OnnxNet {
+            path: path.to_owned(),
+            contract,
+            model,
+            plans: Mutex::new(HashMap::new()),
+        };
+        // Build the plan of the file's own row count (or one row) now, so
+        // that a graph tract cannot run fails on load, not in an episode.
+        net.plan(net.contract.rows.unwrap_or(1))?;
+        Ok((net, bytes.len() as u64, fnv1a64(&bytes)))
+    }
+
+    /// The checked contract.
+    pub fn contract(&self) -> &Contract {
+        &self.contract
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn plan(&self, rows: usize) -> Result<Arc<TypedRunnableModel>, ModelFileError> {
+        let mut plans = self
+            .plans
+            .lock()
+            .map_err(|_| invalid(&self.path, "a previous run panicked"))?;
+        if let Some(p) = plans.get(&rows) {
+            return Ok(p.clone());
+        }
+        let mut model = self.model.clone();
+        let c = &self.contract;
+        let input_names: Vec<String> = model
+            .input_outlets()
+            .map_err(|e| invalid(&self.path, format!("{e:#}")))?
+            .iter()
+            .map(|o| model.node(o.node).name.clone())
+            .collect();
+        for (i, name) in input_names.iter().enumerate() {
+            let shape: Vec<usize> = if name == OBSERVED {
+                vec![rows, c.observed, JOINTS, 3]
+            } else if let Some(m) = c.masks.iter().find(|m| &m.name == name) {
+                vec![rows, m.width]
+            } else {
+                return Err(invalid(
+                    &self.path,
+                    format!("input '{name}' is not in the contract"),
+                ));
+            };
+            model = model
+                .with_input_fact(i, InferenceFact::dt_shape(f32::datum_type(), shape))
+                .map_err(|e| invalid(&self.path, format!("input '{name}': {e:#}")))?;
+        }
+        let plan = model
+            .into_optimized()
+            .and_then(|m| m.into_runnable())
+            .map_err(|e| {
+                invalid(
+                    &self.path,
+                    format!("tract cannot run the graph with {rows} rows: {e:#}"),
+                )
+            })?;
+        plans.insert(rows, plan.clone());
+        Ok(plan)
+    }
+
+    /// Draws the mask inputs of rows `0..rows` of a prediction seeded `seed`:
+    /// row `i` from its own stream [`sample_seed`]`(seed, i)`, the masks in
+    /// declaration order (so a sample's masks do not depend on the row count).
+    pub fn draw_masks(&self, seed: u64, rows: usize) -> Vec<Vec<f32>> {
+        let mut out: Vec<Vec<f32>> = self
+            .contract
+            .masks
+            .iter()
+            .map(|m| Vec::with_capacity(rows * m.width))
+            .collect();
+        for i in 0..rows as u64 {
+            let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(seed, i));
+            for (m, buf) in self.contract.masks.iter().zip(&mut out) {
+                bernoulli(&mut rng, m.p, m.width, buf);
+            }
+        }
+        out
+    }
+
+    /// Runs `rows` rows of one observation in the working frame (`[T, 51]`
+    /// f32) with the given masks (one `[rows, W]` buffer per mask input):
+    /// means and σ `[rows, frames, 51]` (σ empty without a `sigma` output).
+    pub fn forward(
+        &self,
+        local: &[f32],
+        masks: &[Vec<f32>],
+        rows: usize,
+        frames: usize,
+    ) -> Result<(Vec<f32>, Vec<f32>), PredictError> {
+        let c = &self.contract;
+        let name = self.path.display().to_string();
+        let bad = |problem: String| PredictError::BadInput {
+            predictor: name.clone(),
+            problem,
+        };
+        if frames > c.predicted {
+            return Err(bad(format!(
+                "predicts at most {} frames ('{MEAN}' [N, {}, 17, 3]); {frames} were asked (export it with more frames)",
+                c.predicted, c.predicted
+            )));
+        }
+        if local.len() != c.observed * COORDS {
+            return Err(bad(format!(
+                "needs {} observed frames, got {}",
+                c.observed,
+                local.len() / COORDS
+            )));
+        }
+        if masks.len() != c.masks.len()
+            || masks
+                .iter()
+                .zip(&c.masks)
+                .any(|(v, m)| v.len() != rows * m.width)
+        {
+            return Err(bad(format!(
+                "the masks do not fit the contract's {} mask inputs for {rows} rows",
+                c.masks.len()
+            )));
+        }
+        let per_run = c.rows.unwrap_or(rows).max(1);
+        let plan = self
+            .plan(per_run)
+            .map_err(|e| PredictError::Model(e.to_string()))?;
+        let mut mean = Vec::with_capacity(rows * frames * COORDS);
+        let mut sigma = Vec::with_capacity(if c.sigma { rows * frames * COORDS } else { 0 });
+        let mut start = 0;
+        while start < rows {
+            let take = per_run.min(rows - start);
+            let mut obs = Vec::with_capacity(per_run * local.len());
+            for _ in 0..per_run {
+                obs.extend_from_slice(local);
+            }
+            let mut inputs: TVec<TValue> = TVec::new();
+            let run_err = |e: TractError| PredictError::Model(format!("{name}: tract: {e:#}"));
+            let input_names: Vec<String> = plan
+                .model()
+                .input_outlets()
+                .map_err(run_err)?
+                .iter()
+                .map(|o| plan.model().node(o.node).name.clone())
+                .collect();
+            for input in &input_names {
+                let t = if input == OBSERVED {
+                    Tensor::from_shape(&[per_run, c.observed, JOINTS, 3], &obs)
+                } else {
+                    let k = c
+                        .masks
+                        .iter()
+                        .position(|m| &m.name == input)
+                        .ok_or_else(|| {
+                            PredictError::Model(format!("{name}: unknown input '{input}'"))
+                        })?;
+                    let w = c.masks[k].width;
+                    // Rows past the request (a fixed-N file) repeat the last one.
+                    let mut buf = Vec::with_capacity(per_run * w);
+                    for r in 0..per_run {
+                        let src = start + r.min(take - 1);
+                        buf.extend_from_slice(&masks[k][src * w..(src + 1) * w]);
+                    }
+                    Tensor::from_shape(&[per_run, w], &buf)
+                }
+                .map_err(run_err)?;
+                inputs.push(t.into());
+            }
+            let outputs = plan.run(inputs).map_err(run_err)?;
+            for (k, (out, dest)) in outputs.iter().zip([&mut mean, &mut sigma]).enumerate() {
+                let tensor_name = if k == 0 { MEAN } else { SIGMA };
+                let view = out
+                    .to_plain_array_view::<f32>()
+                    .map_err(|e| PredictError::Model(format!("{name}: '{tensor_name}': {e:#}")))?;
+                let shape = view.shape().to_vec();
+                if shape != [per_run, c.predicted, JOINTS, 3] {
+                    return Err(PredictError::Model(format!(
+                        "{name}: output '{tensor_name}' has shape {shape:?}; the contract has [{per_run}, {}, {JOINTS}, 3]",
+                        c.predicted
+                    )));
+                }
+                let flat: Vec<f32> = view.iter().copied().collect();
+                for r in 0..take {
+                    let row = &flat[r * c.predicted * COORDS..][..frames * COORDS];
+                    if let Some(bad_value) = row.iter().find(|v| !v.is_finite()) {
+                        return Err(PredictError::Model(format!(
+                            "{name}: output '{tensor_name}' holds {bad_value} (row {}): the model gave a non-finite value",
+                            start + r
+                        )));
+                    }
+                    if k == 1 && row.iter().any(|&v| v <= 0.0) {
+                        return Err(PredictError::Model(format!(
+                            "{name}: output '{SIGMA}' holds a value <= 0 (row {}): σ must be positive",
+                            start + r
+                        )));
+                    }
+                    dest.extend_from_slice(row);
+                }
+            }
+            start += take;
+        }
+        Ok((mean, sigma))
+    }
+
+    /// The metadata safehri keeps for a learned model, for this file: the
+    /// contract's window lengths, frame and training set, with the
+    /// calibration file's UMD threshold, OMS and σ factor when there is one.
+    pub fn meta(&self, bytes: u64, fnv: &str) -> Result<ModelMeta, ModelFileError> {
+        let c = &self.contract;
+        let calibration = read_calibration(&self.path, bytes, fnv)?;
+        let net = NetConfig {
+            // The role it plays: a σ output makes it a Bayesian predictor.
+            kind: if c.sigma {
+                ModelKind::Fmp
+            } else {
+                ModelKind::Seq2Seq
+            },
+            hidden: c.masks.iter().map(|m| m.width).max().unwrap_or(1),
+            p_input: 0.0,
+            p_hidden: 0.0,
+            observed: c.observed,
+            predicted: c.predicted,
+            frame: c.frame,
+            yaw_align: c.yaw_align,
+            sigma_scale: 1.0,
+            sigma_min: 1e-6,
+        };
+        Ok(ModelMeta {
+            format: FORMAT.into(),
+            version: META_VERSION,
+            net,
+            norm: NormStats::identity(),
+            weights_bytes: bytes,
+            weights_fnv1a64: fnv.to_string(),
+            umd: calibration.as_ref().and_then(|c| c.umd.clone()),
+            oms: calibration
+                .as_ref()
+                .map_or_else(OmsConfig::default, |c| c.oms.clone()),
+            sigma_calibration: calibration.and_then(|c| c.sigma_calibration),
+            training: TrainingInfo {
+                subjects: c.train_subjects.clone(),
+                actions: c.train_actions.clone(),
+                backend: "onnx".into(),
+                ..TrainingInfo::default()
+            },
+            validation: None,
+        })
+    }
+}
+
+/// Reads the calibration file of an ONNX model when there is one; refuses
+/// one written for another file.
+pub fn read_calibration(
+    onnx: &Path,
+    bytes: u64,
+    fnv: &str,
+) -> Result<Option<OnnxCalibration>, ModelFileError> {
+    let path = calibration_path(onnx);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(ModelFileError::Io { path, source }),
+    };
+    let cal: OnnxCalibration = serde_json::from_str(&text)
+        .map_err(|e| invalid(&path, format!("not a calibration file: {e}")))?;
+    if cal.format != CALIBRATION_FORMAT || cal.version != 1 {
+        return Err(invalid(
+            &path,
+            format!(
+                "format {:?} version {}; expected \"{CALIBRATION_FORMAT}\" version 1",
+                cal.format, cal.version
+            ),
+        ));
+    }
+    if cal.onnx_bytes != bytes || cal.onnx_fnv1a64 != fnv {
+        return Err(invalid(
+            &path,
+            format!(
+                "written for another file ({} bytes, checksum {}; {} has {bytes} bytes, checksum {fnv}): \
+                 rerun `safehri calibrate` on it or delete this file",
+                cal.onnx_bytes,
+                cal.onnx_fnv1a64,
+                onnx.display()
+            ),
+        ));
+    }
+    if let Some(u) = &cal.umd
+        && !(u.threshold.is_finite() && u.threshold >= 0.0)
+    {
+        return Err(invalid(&path, "umd.threshold is not a non-negative number"));
+    }
+    Ok(Some(cal))
+}
+
+/// Writes the calibration of `meta` beside the ONNX file it belongs to
+/// (atomically); returns the file written.
+pub fn write_calibration(onnx: &Path, meta: &ModelMeta) -> Result<PathBuf, ModelFileError> {
+    let path = calibration_path(onnx);
+    let cal = OnnxCalibration {
+        format: CALIBRATION_FORMAT.into(),
+        version: 1,
+        onnx_bytes: meta.weights_bytes,
+        onnx_fnv1a64: meta.weights_fnv1a64.clone(),
+        umd: meta.umd.clone(),
+        oms: meta.oms.clone(),
+        sigma_calibration: meta.sigma_calibration.clone(),
+    };
+    crate::io::write_json(&path, &cal).map_err(|source| ModelFileError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    Ok(path)
+}
+
+/// Decoding without naming prost in this crate's dependencies: tract's
+/// ONNX framework reads the protobuf.
+mod prost_decode {
+    use tract_onnx::pb;
+    use tract_onnx::prelude::Framework;
+
+    pub fn decode_model(bytes: &[u8]) -> tract_onnx::prelude::TractResult<pb::ModelProto> {
+        tract_onnx::onnx().proto_model_for_read(&mut &*bytes)
+    }
+}
