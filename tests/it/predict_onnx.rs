@@ -342,3 +342,51 @@ fn the_calibration_file_is_bound_to_its_onnx_file() {
         "{e}"
     );
 }
+
+#[test]
+fn the_exported_shipped_fmp_predicts_what_the_native_model_predicts() {
+    // models/fmp-default.onnx is models/fmp-default through the contract
+    // (safehri export-weights, then benches/fmp_torch.py --export-onnx).
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let native = LearnedPredictor::load(&root.join("models/fmp-default"), Backend::Flex).unwrap();
+    let onnx =
+        LearnedPredictor::load(&root.join("models/fmp-default.onnx"), Backend::Flex).unwrap();
+    let (n, o) = (native.meta(), onnx.meta());
+    assert_eq!(
+        (&n.umd, &n.oms, &n.sigma_calibration),
+        (&o.umd, &o.oms, &o.sigma_calibration)
+    );
+    assert_eq!(
+        (n.net.observed, n.net.predicted),
+        (o.net.observed, o.net.predicted)
+    );
+    let req = PredictRequest {
+        frames: 50,
+        samples: 64,
+        seed: 11,
+    };
+    let a = native.predict(&observation(), &req).unwrap();
+    let b = onnx.predict(&observation(), &req).unwrap();
+    let flat = |p: &safehri::predict::Prediction| -> (Vec<f32>, Vec<f32>) {
+        let m = p
+            .samples
+            .iter()
+            .flat_map(|s| s.positions())
+            .flat_map(|v| v.iter().map(|x| *x as f32))
+            .collect();
+        let s = p
+            .sigma
+            .iter()
+            .flatten()
+            .flatten()
+            .flat_map(|v| v.iter().map(|x| *x as f32))
+            .collect();
+        (m, s)
+    };
+    let ((am, asig), (bm, bsig)) = (flat(&a), flat(&b));
+    let (dm, ds) = (max_abs_diff(&am, &bm), max_abs_diff(&asig, &bsig));
+    eprintln!(
+        "fmp-default: ONNX vs native over 64 samples x 50 frames, mean {dm:.2e} m, sigma {ds:.2e} m"
+    );
+    assert!(dm <= 1e-5 && ds <= 1e-5, "mean {dm} m, sigma {ds} m");
+}

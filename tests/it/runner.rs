@@ -418,7 +418,40 @@ fn the_exported_shipped_fmp_runs_the_episode_the_native_model_runs() {
         let a = episode(&native, c, 3, &EpisodeOptions::default());
         let b = episode(&onnx, c, 3, &EpisodeOptions::default());
         assert!(a.replans > 0);
-        assert_eq!(deterministic_part(&a), deterministic_part(&b), "{c}");
+        // tract and the native path round floats differently (~1e-7 m on a
+        // prediction): every count, class and decision is the same, every
+        // continuous figure equal to 1e-5 of its size (measured: path length
+        // and jerk differ by up to 3e-6, clearances not at all).
+        same_within(&deterministic_part(&a), &deterministic_part(&b), 1e-5, c);
+    }
+}
+
+/// Asserts two JSON values equal, numbers to a relative `tol`.
+fn same_within(a: &serde_json::Value, b: &serde_json::Value, tol: f64, c: Condition) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= tol * x.abs().max(y.abs()).max(1e-3),
+                "{c}: {x} vs {y}"
+            );
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{c}: {a} vs {b}");
+            x.iter().zip(y).for_each(|(x, y)| same_within(x, y, tol, c));
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(
+                x.keys().collect::<Vec<_>>(),
+                y.keys().collect::<Vec<_>>(),
+                "{c}"
+            );
+            x.iter()
+                .zip(y.values())
+                .for_each(|((_, x), y)| same_within(x, y, tol, c));
+        }
+        _ => assert_eq!(a, b, "{c}"),
     }
 }
 
