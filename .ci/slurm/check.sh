@@ -2,10 +2,10 @@
 # The README's Slurm recipe run for real (issue 14): a single-node cluster on
 # localhost, tools/slurm/suite-array.sbatch submitted as a 4-task array over
 # a small suite (.ci/slurm/suite.toml), merged with `safehri merge`, and
-# compared with an unsharded run of the same suite (`safehri check` on every
-# metric but latencies). Then one task is killed with scancel after its first
-# episode, resubmitted alone, and must finish without rerunning the episodes
-# it had written. Run by .ci/run where it can install packages; by hand:
+# compared with an unsharded run of the same suite, episode by episode, in
+# every field but the latencies (.ci/slurm/same_episodes.py). Then one task
+# is killed with scancel after its first episode, resubmitted alone, and must
+# finish without rerunning the episodes it had written. Run by .ci/run where it can install packages; by hand:
 #
 #   SAFEHRI_BIN=target/release/safehri .ci/slurm/check.sh
 set -euo pipefail
@@ -54,11 +54,8 @@ wait_job "$job"
 log "$shards array tasks completed"
 "$bin" merge --out "$work/merged" "$work"/shards/shard-*
 "$bin" suite "$suite" --jobs 2 --out "$work/unsharded" > "$work/unsharded.log"
-"$bin" check "$work/unsharded" --baseline "$work/unsharded-baseline.json" --update > /dev/null
-"$bin" check "$work/merged" --baseline "$work/unsharded-baseline.json"
-merged=$(find "$work/merged/episodes" -name '*.json' | wc -l)
+python3 .ci/slurm/same_episodes.py "$work/merged" "$work/unsharded"
 whole=$(find "$work/unsharded/episodes" -name '*.json' | wc -l)
-[ "$merged" -eq "$whole" ] || { log "merged $merged episodes, unsharded $whole"; exit 1; }
 log "the merge of $shards shards equals the unsharded run ($whole episodes)"
 
 # 2. Kill a task after its first episode; resubmitted, it resumes.
@@ -66,7 +63,7 @@ out="$work/resume"
 job=$(submit 1 "$out")
 episodes="$out/shard-1/episodes"
 for _ in $(seq 600); do
-  n=$(find "$episodes" -name '*.json' 2>/dev/null | wc -l)
+  n=$( (find "$episodes" -name '*.json' 2>/dev/null || true) | wc -l)
   [ "$n" -ge 1 ] && break
   sleep 0.2
 done
@@ -93,7 +90,6 @@ find "$episodes" -name '*.json' -printf '%P %T@ %i\n' | sort | join - "$work/bef
   log "an episode written before the cancel was rewritten"
   exit 1
 }
-diff <(cd "$episodes" && find . -name '*.json' | sort) \
-  <(cd "$work/shards/shard-1/episodes" && find . -name '*.json' | sort)
+python3 .ci/slurm/same_episodes.py "$out/shard-1" "$work/shards/shard-1"
 log "the resubmitted task resumed: $((expected - done_before)) run, $done_before kept"
 log "passed"

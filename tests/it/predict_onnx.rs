@@ -390,3 +390,32 @@ fn the_exported_shipped_fmp_predicts_what_the_native_model_predicts() {
     );
     assert!(dm <= 1e-5 && ds <= 1e-5, "mean {dm} m, sigma {ds} m");
 }
+
+#[test]
+#[cfg_attr(
+    not(h36m),
+    ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
+)]
+fn calibrate_writes_an_onnx_models_calibration_beside_it() {
+    let data =
+        option_env!("SAFEHRI_H36M_DIR").unwrap_or_else(|| panic!("{}", super::common::NEEDS_H36M));
+    let dir = tempfile::tempdir().unwrap();
+    let onnx = dir.path().join("small.onnx");
+    std::fs::copy(fixture_dir().join("fmp-h8.onnx"), &onnx).unwrap();
+    super::common::succeed(
+        std::process::Command::new(env!("CARGO_BIN_EXE_safehri"))
+            .args(["calibrate", "--data", data, "--predictor"])
+            .arg(&onnx)
+            .args(["--max-windows", "24", "--samples", "4", "--stride", "200"]),
+    );
+    let p = LearnedPredictor::load(&onnx, Backend::Flex).unwrap();
+    let umd = p.meta().umd.as_ref().expect("a UMD threshold");
+    assert!(umd.threshold > 0.0 && umd.windows > 0);
+    assert_eq!(umd.subjects, ["S1", "S6", "S7", "S8", "S9"]);
+    assert!(p.meta().sigma_calibration.is_some());
+    // The model file itself is untouched.
+    assert_eq!(
+        std::fs::read(&onnx).unwrap(),
+        std::fs::read(fixture_dir().join("fmp-h8.onnx")).unwrap()
+    );
+}

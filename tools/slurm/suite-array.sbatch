@@ -22,7 +22,7 @@ set -euo pipefail
 : "${SUITE:?export SUITE (the suite file) with sbatch --export=ALL,SUITE=...}"
 : "${OUT:?export OUT (the shards folder) with sbatch --export=ALL,OUT=...}"
 : "${SLURM_ARRAY_TASK_ID:?submit as an array: sbatch --array=0-N}"
-: "${SHARDS:?export SHARDS (the number of shards, the array's size) with sbatch --export=ALL,SHARDS=...}"
+: "${SHARDS:?export SHARDS (the number of shards: the array size) with sbatch --export=ALL,SHARDS=...}"
 cd "${SLURM_SUBMIT_DIR:-.}"
 exec "${SAFEHRI_BIN:-safehri}" suite "$SUITE" --jobs "${SLURM_CPUS_PER_TASK:-1}" \
   --shard "${SLURM_ARRAY_TASK_ID}/${SHARDS}" --out "$OUT/shard-${SLURM_ARRAY_TASK_ID}"
