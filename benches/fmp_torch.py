@@ -353,7 +353,7 @@ def main():
         fut = torch.randn(a.batch, 50, COORDS) * 0.1
         times = []
         for s in range(a.steps + 1):
-            m = masks(a.batch, a.hidden)
+            m = masks(a.batch, net.h)
             t0 = time.perf_counter()
             mean, sig = net(obs, m, 50)
             loss = ((fut - mean) ** 2 / (2 * sig**2) + torch.log(sig)).mean()
@@ -367,7 +367,7 @@ def main():
             "windows_per_s": a.batch * len(times) / sum(times),
             "step_median_ms": statistics.median(times) * 1e3,
             "batch": a.batch,
-            "hidden": a.hidden,
+            "hidden": net.h,
             "backend": "pytorch-cpu",
             "torch": torch.__version__,
             "threads": torch.get_num_threads(),
@@ -379,7 +379,7 @@ def main():
             for i in range(a.iters + 3):
                 t0 = time.perf_counter()
                 obs = obs1.expand(a.samples, -1, -1)
-                m = masks(a.samples, a.hidden)
+                m = masks(a.samples, net.h)
                 mean, sig = net(obs, m, 50)
                 _ = mean.numpy(), sig.numpy()
                 if i >= 3:
@@ -388,7 +388,7 @@ def main():
             "median_ms": statistics.median(times),
             "p95_ms": pct(times, 0.95),
             "samples": a.samples,
-            "hidden": a.hidden,
+            "hidden": net.h,
             "backend": "pytorch-cpu",
             "torch": torch.__version__,
             "threads": torch.get_num_threads(),
