@@ -43,7 +43,7 @@ use crate::sim::{Monitor, TickSink, World};
 
 pub mod readback;
 mod replan;
-pub use replan::{MAX_DRAWN_SAMPLES, ReplanRecord};
+pub use replan::{MAX_DRAWN_SAMPLES, PersonRecord, ReplanRecord};
 
 /// Why a recording failed.
 #[derive(Debug, thiserror::Error)]

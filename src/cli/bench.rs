@@ -64,7 +64,11 @@ pub struct BenchPlanArgs {
     /// the whole trusted horizon of the 2 s plan).
     #[arg(long)]
     max_certified: Option<usize>,
-    /// Write the figures as JSON here.
+    /// People around the arm: one count, or several (e.g. 1,2,4) run side
+    /// by side, replan by replan.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    people: Vec<usize>,
+    /// Write the figures as JSON here (an array when several people counts run).
     #[arg(long)]
     json: Option<PathBuf>,
 }
@@ -92,7 +96,7 @@ pub struct BenchWorldArgs {
 /// `safehri bench predict`.
 #[derive(Args)]
 pub struct BenchPredictArgs {
-    /// Model folder (default: random weights of --hidden units).
+    /// Model folder or `.onnx` file (default: random weights of --hidden units).
     #[arg(long)]
     pub predictor: Option<PathBuf>,
     /// Hidden units when no --predictor is given (the shipped size: 96).
@@ -110,7 +114,11 @@ pub struct BenchPredictArgs {
     /// native (hand-written CPU path, default) or burn.
     #[arg(long, default_value = "native")]
     pub engine: safehri::predict::fmp::Engine,
-    /// Write the figures as JSON here.
+    /// People predicted per round: one count, or several (e.g. 1,2,4)
+    /// alternating within every iteration.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub people: Vec<usize>,
+    /// Write the figures as JSON here (an array when several people counts run).
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -147,8 +155,19 @@ fn bench_predict(args: BenchPredictArgs) -> Result<()> {
         iters,
         backend,
         engine,
+        people,
         json,
     } = args;
+    if people.is_empty()
+        || people
+            .iter()
+            .any(|&n| n == 0 || n > safehri::motion::MAX_PEOPLE)
+    {
+        bail!(
+            "--people {people:?}: each count must be 1 to {}",
+            safehri::motion::MAX_PEOPLE
+        );
+    }
 
     use safehri::predict::fmp::bench::{bench_predict, random_predictor};
     let backend = backend.unwrap_or_else(safehri::predict::registry::default_backend);
@@ -168,22 +187,36 @@ fn bench_predict(args: BenchPredictArgs) -> Result<()> {
         ),
     };
     let p = p.with_engine(engine);
-    let b = bench_predict(&p, samples, iters, model)?;
-    println!(
-        "{} samples, hidden {}, {} in / {} out, {} ({} engine): median {:.2} ms, p95 {:.2} ms (forward {:.2} ms) over {} runs, {} threads",
-        b.samples,
-        b.hidden,
-        b.observed,
-        b.predicted,
-        b.backend,
-        b.engine,
-        b.median_ms,
-        b.p95_ms,
-        b.forward_median_ms,
-        b.iters,
-        b.threads
-    );
-    save_json(json.as_deref(), &b)
+    let runs = bench_predict(&p, samples, iters, model, &people)?;
+    for b in &runs {
+        println!(
+            "{} samples, hidden {}, {} in / {} out, {} ({} engine), {} people: median {:.2} ms, p95 {:.2} ms (forward {:.2} ms) over {} runs, {} threads",
+            b.samples,
+            b.hidden,
+            b.observed,
+            b.predicted,
+            b.backend,
+            b.engine,
+            b.people,
+            b.median_ms,
+            b.p95_ms,
+            b.forward_median_ms,
+            b.iters,
+            b.threads
+        );
+    }
+    if let [one] = runs.as_slice() {
+        return save_json(json.as_deref(), one);
+    }
+    for b in &runs[1..] {
+        println!(
+            "median prediction time, {} people against {}: {:.2}x",
+            b.people,
+            runs[0].people,
+            b.median_ms / runs[0].median_ms
+        );
+    }
+    save_json(json.as_deref(), &runs)
 }
 
 /// `safehri bench train`.
@@ -235,29 +268,49 @@ fn bench_plan(args: BenchPlanArgs) -> Result<()> {
     if args.replans == 0 {
         bail!("--replans must be at least 1");
     }
-    let b = safehri::plan::bench::bench_plan(&args.robot, args.replans, args.max_certified)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    println!(
-        "{} ({} dof, {} waypoints, {} capsules per frame): {} replans, median {:.2} ms, p99 {:.2} ms (CHOMP {:.2} / {:.2} ms, QP {:.2} / {:.2} ms median / p99; CHOMP iterations median {:.0}, max {:.0} of {}, budget hit in {} replans; {} fallbacks; min planned clearance {:.3} m)",
-        b.robot,
-        b.dof,
-        b.waypoints,
-        b.capsules,
-        b.replans,
-        b.median_ms,
-        b.p99_ms,
-        b.chomp_ms,
-        b.chomp_p99_ms,
-        b.qp_ms,
-        b.qp_p99_ms,
-        b.chomp_iterations,
-        b.chomp_iterations_max,
-        b.chomp_budget,
-        b.chomp_budget_hits,
-        b.fallbacks,
-        b.min_planned_clearance
-    );
-    save_json(args.json.as_deref(), &b)
+    let runs = safehri::plan::bench::bench_plan(
+        &args.robot,
+        args.replans,
+        args.max_certified,
+        &args.people,
+    )
+    .map_err(|e| anyhow::anyhow!("--people: {e}"))?;
+    for b in &runs {
+        println!(
+            "{} ({} dof, {} waypoints, {} people, {} capsules per frame): {} replans, median {:.2} ms, p99 {:.2} ms (CHOMP {:.2} / {:.2} ms, QP {:.2} / {:.2} ms median / p99; CHOMP iterations median {:.0}, max {:.0} of {}, budget hit in {} replans; {} fallbacks; min planned clearance {:.3} m)",
+            b.robot,
+            b.dof,
+            b.waypoints,
+            b.people,
+            b.capsules,
+            b.replans,
+            b.median_ms,
+            b.p99_ms,
+            b.chomp_ms,
+            b.chomp_p99_ms,
+            b.qp_ms,
+            b.qp_p99_ms,
+            b.chomp_iterations,
+            b.chomp_iterations_max,
+            b.chomp_budget,
+            b.chomp_budget_hits,
+            b.fallbacks,
+            b.min_planned_clearance
+        );
+    }
+    if let [one] = runs.as_slice() {
+        return save_json(args.json.as_deref(), one);
+    }
+    let first = &runs[0];
+    for b in &runs[1..] {
+        println!(
+            "median replanning time, {} people against {}: {:.2}x",
+            b.people,
+            first.people,
+            b.median_ms / first.median_ms
+        );
+    }
+    save_json(args.json.as_deref(), &runs)
 }
 
 /// `safehri bench world`.

@@ -81,7 +81,7 @@ pub fn export_weights(args: ExportWeightsArgs) -> Result<()> {
         net: meta.net.clone(),
         norm: meta.norm.clone(),
         umd: meta.umd.clone(),
-        oms: meta.oms.clone(),
+        oms: meta.oms,
         sigma_calibration: meta.sigma_calibration.clone(),
         train_subjects: meta.training.subjects.clone(),
         train_actions: meta.training.actions.clone(),

@@ -16,6 +16,11 @@ pub mod synth;
 pub use dataset::{ACTIONS, MotionSource};
 pub use error::MotionError;
 pub use fk::FrameConvention;
+
+/// The most people one scene holds: a scenario's `[[humans]]`, the
+/// planner's benchmark (each person is observed, predicted and planned
+/// around at every replan).
+pub const MAX_PEOPLE: usize = 4;
 pub use joints::JointSet;
 
 use nalgebra::Vector3;

@@ -1,9 +1,9 @@
 //! `safehri bench plan`: replanning latency (CHOMP + QP) of the `bnn-oms`
-//! condition for an arm and one person walking back and forth through its
-//! workspace. A figure, never an assertion.
+//! condition for an arm and one to four people walking back and forth
+//! through its workspace. A figure, never an assertion.
 //!
-//! The person is a synthetic walker crossing 0.8 m in front of the base
-//! at 1 m/s; each replan gets the next 50 true frames as its prediction with
+//! The first person is a synthetic walker crossing 0.8 m in front of the
+//! base at 1 m/s (the others on the same line turned about the base); each replan gets the next 50 true frames as its prediction with
 //! a σ growing 2 cm per 0.4 s (so inflation and T* are exercised). The arm
 //! executes each plan for 0.1 s exactly and then replans, warm-started, while
 //! shuttling between two configurations.
@@ -17,8 +17,8 @@ use serde::Serialize;
 use super::obstacles::HumanForecast;
 use super::planner::{PlanInput, Planner, PlannerConfig};
 use super::{PlanRobot, PlanSource, RobotState};
-use crate::motion::JointSet;
 use crate::motion::synth::{SynthAction, SynthScript};
+use crate::motion::{JointSet, MAX_PEOPLE};
 use crate::predict::Prediction;
 use crate::robot::{LoadOptions, load_urdf};
 
@@ -31,7 +31,9 @@ pub struct PlanBench {
     pub dof: usize,
     /// Waypoints per plan (K).
     pub waypoints: usize,
-    /// Human capsules per frame.
+    /// People around the arm.
+    pub people: usize,
+    /// Human capsules per frame (15 per person).
     pub capsules: usize,
     /// Replans measured.
     pub replans: usize,
@@ -79,79 +81,136 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i]
 }
 
-/// Runs `replans` replans of `urdf` (default 200), the QP certifying at
-/// most `max_certified` waypoints (`None`: [`QpConfig`]'s default).
+/// Runs `replans` replans of `urdf` (default 200) for each count of
+/// `people` (1 to 4), the QP certifying at most `max_certified` waypoints
+/// (`None`: [`QpConfig`]'s default). The counts run side by side: replan `r`
+/// of every count before replan `r + 1` of any, each with its own planner
+/// and arm, so that the machine's load falls on all of them alike.
 ///
 /// [`QpConfig`]: super::QpConfig
 pub fn bench_plan(
     urdf: &Path,
     replans: usize,
     max_certified: Option<usize>,
-) -> Result<PlanBench, Box<dyn std::error::Error + Send + Sync>> {
+    people: &[usize],
+) -> Result<Vec<PlanBench>, Box<dyn std::error::Error + Send + Sync>> {
+    if people.is_empty() || people.iter().any(|&n| n == 0 || n > MAX_PEOPLE) {
+        return Err(format!("people: {people:?}; each count must be 1 to {MAX_PEOPLE}").into());
+    }
     let model = load_urdf(urdf, &LoadOptions::default())?;
     let robot = PlanRobot::new(&model, Isometry3::identity())?;
-    let n = robot.dof();
     let mut config = PlannerConfig::default();
     if let Some(m) = max_certified {
         config.qp.max_certified = Some(m);
     }
-    let k = config.waypoints;
-    let mut planner = Planner::new(robot.clone(), config)?;
     let (a, b) = shuttle_configurations(&model, &robot);
-    let human = walker(replans)?;
-    let mut state = RobotState {
-        q: a.clone(),
-        qd: vec![0.0; n],
-        time: 0.0,
-    };
-    let mut goal = b.clone();
-    let mut totals = Vec::with_capacity(replans);
-    let mut chomps = Vec::new();
-    let mut qps = Vec::new();
-    let mut iters = Vec::new();
-    let mut steps = Vec::new();
-    let mut rows = Vec::new();
-    let mut fallbacks = 0;
-    let mut budget_hits = 0;
-    let mut min_clear = f64::INFINITY;
-    let frames_per_replan = 0.1 * crate::motion::FPS;
+    let most = people.iter().copied().max().unwrap_or(1);
+    let walkers = (0..most)
+        .map(|i| walker(i, replans))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut runs = people
+        .iter()
+        .map(|&n| Run::new(n, Planner::new(robot.clone(), config.clone())?, &a, &b))
+        .collect::<Result<Vec<_>, crate::plan::PlanError>>()?;
     for r in 0..replans {
-        let f0 = 10 + (r as f64 * frames_per_replan).round() as usize;
-        if f0 + k >= human.frames() {
+        let mut any = false;
+        for run in &mut runs {
+            any |= run.replan(r, &walkers[..run.people]);
+        }
+        if !any {
             break;
         }
-        let observed = human.slice(f0 - 9..f0 + 1);
-        let future = human.slice(f0 + 1..f0 + 1 + k);
-        let sigma: Vec<Vector3<f64>> = (0..k)
-            .flat_map(|t| {
-                let s = 0.02 * (t + 1) as f64 / 10.0 / 3f64.sqrt();
-                std::iter::repeat_n(Vector3::new(s, s, s), 17)
-            })
-            .collect();
-        // T*: λσ_t < 0.20 m with σ_t the joint σ norm.
-        let trusted = (0..k)
-            .take_while(|&t| 1.28 * 0.02 * (t + 1) as f64 / 10.0 < 0.20)
-            .count();
-        let prediction = Prediction {
-            samples: vec![future],
-            sigma: Some(vec![sigma]),
-        };
-        // What `bnn-oms` hands the planner for an accepted observation: the
-        // sample's capsules over T*, and the current pose held for the fallback.
+    }
+    Ok(runs.into_iter().map(|run| run.finish(urdf)).collect())
+}
+
+/// One people count's planner, arm and measurements.
+struct Run {
+    people: usize,
+    planner: Planner,
+    state: RobotState,
+    goal: Vec<f64>,
+    ends: (Vec<f64>, Vec<f64>),
+    totals: Vec<f64>,
+    chomps: Vec<f64>,
+    qps: Vec<f64>,
+    iters: Vec<f64>,
+    steps: Vec<f64>,
+    rows: Vec<f64>,
+    fallbacks: usize,
+    budget_hits: usize,
+    min_clear: f64,
+}
+
+impl Run {
+    fn new(
+        people: usize,
+        planner: Planner,
+        a: &[f64],
+        b: &[f64],
+    ) -> Result<Self, crate::plan::PlanError> {
+        Ok(Run {
+            people,
+            state: RobotState {
+                q: a.to_vec(),
+                qd: vec![0.0; a.len()],
+                time: 0.0,
+            },
+            planner,
+            goal: b.to_vec(),
+            ends: (a.to_vec(), b.to_vec()),
+            totals: Vec::new(),
+            chomps: Vec::new(),
+            qps: Vec::new(),
+            iters: Vec::new(),
+            steps: Vec::new(),
+            rows: Vec::new(),
+            fallbacks: 0,
+            budget_hits: 0,
+            min_clear: f64::INFINITY,
+        })
+    }
+
+    /// Replan `r` against `walkers`; false once their motion has run out.
+    fn replan(&mut self, r: usize, walkers: &[crate::motion::Motion]) -> bool {
+        let k = self.planner.config().waypoints;
+        let frames_per_replan = 0.1 * crate::motion::FPS;
+        let f0 = 10 + (r as f64 * frames_per_replan).round() as usize;
+        if walkers.iter().any(|w| f0 + k >= w.frames()) {
+            return false;
+        }
+        // What `bnn-oms` hands the planner for accepted observations: each
+        // person's sample capsules over T*, and each current pose held for
+        // the fallback.
+        let mut forecasts = Vec::with_capacity(walkers.len());
+        let mut fallback = Vec::with_capacity(walkers.len());
+        for human in walkers {
+            let (observed, prediction, trusted) = forecast_of(human, f0, k);
+            forecasts.push(HumanForecast::from_prediction(
+                &observed,
+                &prediction,
+                0,
+                trusted,
+            ));
+            fallback.push(
+                HumanForecast::last_pose(&observed)
+                    .and_then(|pose| HumanForecast::holding(pose, k)),
+            );
+        }
         let input = PlanInput {
-            forecasts: HumanForecast::from_prediction(&observed, &prediction, 0, trusted)
-                .map(|f| vec![f])
+            forecasts: forecasts
+                .into_iter()
+                .collect::<Result<Vec<_>, _>>()
                 .map_err(|e| crate::plan::NoForecast::Failed(e.to_string())),
-            fallback: HumanForecast::last_pose(&observed)
-                .and_then(|pose| HumanForecast::holding(pose, k))
-                .map(|f| vec![f]),
+            fallback: fallback.into_iter().collect(),
         };
         let t0 = Instant::now();
-        let out = planner.plan(&state, &goal, &input);
-        totals.push(t0.elapsed().as_secs_f64() * 1e3);
+        let out = self.planner.plan(&self.state, &self.goal, &input);
+        self.totals.push(t0.elapsed().as_secs_f64() * 1e3);
         if std::env::var_os("SAFEHRI_PLAN_DEBUG").is_some() {
             eprintln!(
-                "replan {r}: {:.1} ms (CHOMP {:.1}, QP {:.1}); last QP: {:?}",
+                "{} people, replan {r}: {:.1} ms (CHOMP {:.1}, QP {:.1}); last QP: {:?}",
+                self.people,
                 out.total_ms,
                 out.chomp_ms,
                 out.qp_ms,
@@ -160,74 +219,110 @@ pub fn bench_plan(
                     .map(|q| (q.steps, q.solver_iterations, q.rows, q.certified))
             );
         }
-        chomps.push(out.chomp_ms);
-        qps.push(out.qp_ms);
+        self.chomps.push(out.chomp_ms);
+        self.qps.push(out.qp_ms);
         if let Some(c) = &out.chomp {
-            iters.push(c.iterations as f64);
-            budget_hits += usize::from(c.stop == "iterations");
+            self.iters.push(c.iterations as f64);
+            self.budget_hits += usize::from(c.stop == "iterations");
         }
         if let Some(q) = &out.qp {
-            steps.push(q.steps as f64);
-            rows.push(q.clearance_rows as f64);
+            self.steps.push(q.steps as f64);
+            self.rows.push(q.clearance_rows as f64);
             if out.plan.source == PlanSource::Optimised {
-                min_clear = min_clear.min(q.min_clearance);
+                self.min_clear = self.min_clear.min(q.min_clearance);
             }
         }
         if let Some(why) = &out.fallback_reason {
             if std::env::var_os("SAFEHRI_PLAN_DEBUG").is_some() {
                 eprintln!("replan {r}: fallback ({:?}): {why}", out.plan.source);
             }
-            fallbacks += 1;
+            self.fallbacks += 1;
         }
         // Execute 0.1 s of the plan.
-        let t_next = state.time + 0.1;
+        let t_next = self.state.time + 0.1;
         let (q, qd) = out.plan.sample(t_next);
-        state = RobotState {
+        self.state = RobotState {
             q,
             qd,
             time: t_next,
         };
-        let dist: f64 = state
+        let dist: f64 = self
+            .state
             .q
             .iter()
-            .zip(&goal)
+            .zip(&self.goal)
             .map(|(x, g)| (x - g).powi(2))
             .sum::<f64>()
             .sqrt();
         if dist < 0.05 {
-            goal = if goal == a { b.clone() } else { a.clone() };
+            self.goal = if self.goal == self.ends.0 {
+                self.ends.1.clone()
+            } else {
+                self.ends.0.clone()
+            };
+        }
+        true
+    }
+
+    fn finish(self, urdf: &Path) -> PlanBench {
+        let measured = self.totals.len();
+        let sorted = |mut v: Vec<f64>| {
+            v.sort_by(|x, y| x.total_cmp(y));
+            v
+        };
+        let totals_s = sorted(self.totals.clone());
+        PlanBench {
+            robot: urdf.display().to_string(),
+            dof: self.state.q.len(),
+            waypoints: self.planner.config().waypoints,
+            people: self.people,
+            capsules: 15 * self.people,
+            replans: measured,
+            median_ms: percentile(&totals_s, 0.5),
+            p99_ms: percentile(&totals_s, 0.99),
+            mean_ms: self.totals.iter().sum::<f64>() / measured.max(1) as f64,
+            chomp_ms: percentile(&sorted(self.chomps.clone()), 0.5),
+            qp_ms: percentile(&sorted(self.qps.clone()), 0.5),
+            chomp_p99_ms: percentile(&sorted(self.chomps), 0.99),
+            qp_p99_ms: percentile(&sorted(self.qps), 0.99),
+            chomp_iterations: percentile(&sorted(self.iters.clone()), 0.5),
+            chomp_iterations_max: self.iters.iter().copied().fold(0.0, f64::max),
+            chomp_budget: self.planner.config().chomp.max_iterations,
+            chomp_budget_hits: self.budget_hits,
+            qp_steps: percentile(&sorted(self.steps), 0.5),
+            clearance_rows: percentile(&sorted(self.rows), 0.5),
+            fallbacks: self.fallbacks,
+            min_planned_clearance: self.min_clear,
+            max_certified: self.planner.config().qp.max_certified,
+            threads: rayon::current_num_threads(),
         }
     }
-    let measured = totals.len();
-    let sorted = |mut v: Vec<f64>| {
-        v.sort_by(|x, y| x.total_cmp(y));
-        v
+}
+
+/// A person's observation at frame `f0`, the prediction `bench plan` hands
+/// the planner (the next `k` true frames with a σ growing 2 cm per 0.4 s, so
+/// inflation and T* are exercised), and T* (λσ_t < 0.20 m).
+fn forecast_of(
+    human: &crate::motion::Motion,
+    f0: usize,
+    k: usize,
+) -> (crate::motion::Motion, Prediction, usize) {
+    let observed = human.slice(f0 - 9..f0 + 1);
+    let future = human.slice(f0 + 1..f0 + 1 + k);
+    let sigma: Vec<Vector3<f64>> = (0..k)
+        .flat_map(|t| {
+            let s = 0.02 * (t + 1) as f64 / 10.0 / 3f64.sqrt();
+            std::iter::repeat_n(Vector3::new(s, s, s), 17)
+        })
+        .collect();
+    let trusted = (0..k)
+        .take_while(|&t| 1.28 * 0.02 * (t + 1) as f64 / 10.0 < 0.20)
+        .count();
+    let prediction = Prediction {
+        samples: vec![future],
+        sigma: Some(vec![sigma]),
     };
-    let totals_s = sorted(totals.clone());
-    Ok(PlanBench {
-        robot: urdf.display().to_string(),
-        dof: n,
-        waypoints: k,
-        capsules: 15,
-        replans: measured,
-        median_ms: percentile(&totals_s, 0.5),
-        p99_ms: percentile(&totals_s, 0.99),
-        mean_ms: totals.iter().sum::<f64>() / measured.max(1) as f64,
-        chomp_ms: percentile(&sorted(chomps.clone()), 0.5),
-        qp_ms: percentile(&sorted(qps.clone()), 0.5),
-        chomp_p99_ms: percentile(&sorted(chomps), 0.99),
-        qp_p99_ms: percentile(&sorted(qps), 0.99),
-        chomp_iterations: percentile(&sorted(iters.clone()), 0.5),
-        chomp_iterations_max: iters.iter().copied().fold(0.0, f64::max),
-        chomp_budget: planner.config().chomp.max_iterations,
-        chomp_budget_hits: budget_hits,
-        qp_steps: percentile(&sorted(steps), 0.5),
-        clearance_rows: percentile(&sorted(rows), 0.5),
-        fallbacks,
-        min_planned_clearance: min_clear,
-        max_certified: planner.config().qp.max_certified,
-        threads: rayon::current_num_threads(),
-    })
+    (observed, prediction, trusted)
 }
 
 /// The two configurations the arm shuttles between: the neutral one turned
@@ -254,28 +349,34 @@ fn shuttle_configurations(
     (a, b)
 }
 
-/// The person walking back and forth 0.8 m in front of the base at 1 m/s,
-/// long enough for `replans` replans 0.1 s apart.
+/// Person `index` walking back and forth 0.8 m from the base at 1 m/s:
+/// the first in front of it, the others on the same line turned a quarter
+/// turn each about the base (behind it, to its left, to its right), long
+/// enough for `replans` replans 0.1 s apart.
 fn walker(
+    index: usize,
     replans: usize,
 ) -> Result<crate::motion::Motion, Box<dyn std::error::Error + Send + Sync>> {
     let seconds = 0.1 * replans as f64 + 4.0;
     let mut actions = Vec::new();
     let mut t = 0.0;
+    let turn = std::f64::consts::FRAC_PI_2 * index as f64;
+    let (sin, cos) = turn.sin_cos();
+    let place = |x: f64, y: f64| [x * cos - y * sin, x * sin + y * cos];
     while t < seconds + 4.0 {
         actions.push(SynthAction::Walk {
-            waypoints: vec![[0.8, 1.2]],
+            waypoints: vec![place(0.8, 1.2)],
             speed: 1.0,
         });
         actions.push(SynthAction::Walk {
-            waypoints: vec![[0.8, -1.2]],
+            waypoints: vec![place(0.8, -1.2)],
             speed: 1.0,
         });
         t += 6.0;
     }
     Ok(SynthScript {
-        start: [0.8, -1.2],
-        heading_deg: 90.0,
+        start: place(0.8, -1.2),
+        heading_deg: 90.0 + turn.to_degrees(),
         actions,
     }
     .generate()?

@@ -725,7 +725,7 @@ impl OnnxNet {
             umd: calibration.as_ref().and_then(|c| c.umd.clone()),
             oms: calibration
                 .as_ref()
-                .map_or_else(OmsConfig::default, |c| c.oms.clone()),
+                .map_or_else(OmsConfig::default, |c| c.oms),
             sigma_calibration: calibration.and_then(|c| c.sigma_calibration),
             training: TrainingInfo {
                 subjects: c.train_subjects.clone(),
@@ -792,7 +792,7 @@ pub fn write_calibration(onnx: &Path, meta: &ModelMeta) -> Result<PathBuf, Model
         onnx_bytes: meta.weights_bytes,
         onnx_fnv1a64: meta.weights_fnv1a64.clone(),
         umd: meta.umd.clone(),
-        oms: meta.oms.clone(),
+        oms: meta.oms,
         sigma_calibration: meta.sigma_calibration.clone(),
     };
     crate::io::write_json(&path, &cal).map_err(|source| ModelFileError::Io {

@@ -29,10 +29,8 @@ const PATH_COLOR: [u8; 4] = [60, 220, 120, 255];
 /// One replan, as plain data.
 #[derive(Clone, Copy, Debug)]
 pub struct ReplanRecord<'a> {
-    /// The forecast the planner saw (absent for `none`, `reactive`, `oracle`).
-    pub prediction: Option<&'a Prediction>,
-    /// The UMD/OMS decision (`bnn-oms` only).
-    pub selection: Option<Selection>,
+    /// Per person in the scene, what the condition's model made of them.
+    pub people: &'a [PersonRecord<'a>],
     /// The inflation factor λ.
     pub lambda: f64,
     /// The planned tool-point path, one point per waypoint.
@@ -45,10 +43,45 @@ pub struct ReplanRecord<'a> {
     pub fallback: Option<&'a str>,
 }
 
+/// What a replan's condition made of one person.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PersonRecord<'a> {
+    /// The learned model's forecast (absent for `none`, `reactive`, `oracle`, ...).
+    pub prediction: Option<&'a Prediction>,
+    /// The UMD/OMS decision (`bnn-oms` only).
+    pub selection: Option<Selection>,
+}
+
+/// The entity path of person `i`'s part of `base` (`world/prediction/samples`):
+/// the first person's is `base` itself, person i's puts `person<i>/` before
+/// the last part.
+fn person_path(base: &str, i: usize) -> String {
+    if i == 0 {
+        return base.to_string();
+    }
+    match base.rsplit_once('/') {
+        Some((head, last)) => format!("{head}/person{i}/{last}"),
+        None => format!("person{i}/{base}"),
+    }
+}
+
 impl Recorder {
     /// Logs `r` at the current tick and time of `world`.
     pub fn record_replan(&mut self, world: &World, r: &ReplanRecord) -> Result<(), RecordError> {
         self.set_time(world);
+        for (i, person) in r.people.iter().enumerate() {
+            self.record_person(i, person, r.lambda)?;
+        }
+        self.record_plan(r)
+    }
+
+    /// One person's samples, selected tube and UMD/OMS decision.
+    fn record_person(
+        &mut self,
+        i: usize,
+        r: &PersonRecord,
+        lambda: f64,
+    ) -> Result<(), RecordError> {
         if let Some(p) = r.prediction {
             let strips: Vec<Vec<[f32; 3]>> = p
                 .samples
@@ -62,7 +95,7 @@ impl Recorder {
                 })
                 .collect();
             self.send(
-                "world/prediction/samples",
+                &person_path("world/prediction/samples", i),
                 &rerun::LineStrips3D::new(strips)
                     .with_radii([0.003])
                     .with_colors([SAMPLE_COLOR]),
@@ -78,11 +111,11 @@ impl Recorder {
                     for j in 0..m.joints() {
                         centres.push(arr(&m.frame(f)[j]));
                         let sd = s[f * m.joints() + j];
-                        radii.push((r.lambda * (sd.x + sd.y + sd.z) / 3.0) as f32);
+                        radii.push((lambda * (sd.x + sd.y + sd.z) / 3.0) as f32);
                     }
                 }
                 self.send(
-                    "world/prediction/selected",
+                    &person_path("world/prediction/selected", i),
                     &rerun::Points3D::new(centres)
                         .with_radii(radii)
                         .with_colors([SELECTED_COLOR]),
@@ -92,24 +125,36 @@ impl Recorder {
         }
         if let Some(sel) = r.selection {
             self.send(
-                "plan/t_star_s",
+                &person_path("plan/t_star_s", i),
                 &rerun::Scalars::new([sel.pick.trustworthy_frames as f64 / crate::motion::FPS]),
                 false,
             )?;
             self.send(
-                "plan/umd_accepted",
+                &person_path("plan/umd_accepted", i),
                 &rerun::Scalars::new([f64::from(u8::from(sel.accepted))]),
                 false,
             )?;
             if !sel.accepted {
+                let who = if i == 0 {
+                    String::new()
+                } else {
+                    format!(" of person {i}")
+                };
                 self.send(
                     "plan/events",
-                    &rerun::TextLog::new("UMD rejected the observation (unseen motion)")
-                        .with_level(rerun::TextLogLevel::WARN),
+                    &rerun::TextLog::new(format!(
+                        "UMD rejected the observation{who} (unseen motion)"
+                    ))
+                    .with_level(rerun::TextLogLevel::WARN),
                     false,
                 )?;
             }
         }
+        Ok(())
+    }
+
+    /// The plan: tool path, CHOMP cost, QP verdict and any fallback.
+    fn record_plan(&mut self, r: &ReplanRecord) -> Result<(), RecordError> {
         if !r.tool_path.is_empty() {
             let path: Vec<[f32; 3]> = r.tool_path.iter().map(arr).collect();
             self.send(

@@ -282,18 +282,48 @@ pub struct Forecaster {
     lag: usize,
 }
 
-/// What a condition made of one observation.
+/// What a condition made of the observations of everyone in the scene.
 pub struct ConditionForecast {
-    /// What the planner gets.
+    /// What the planner gets: every person's obstacles, or (when any
+    /// person's forecast is rejected or fails) the reason, with every
+    /// person's fallback forecast.
     pub input: PlanInput,
+    /// Per observed person, in scene order.
+    pub people: Vec<PersonForecast>,
+    /// T*, s: the shortest of the people's (0 where there is none).
+    pub t_star_s: f64,
+    /// Time spent predicting and selecting for everyone, ms (where a
+    /// learned model ran).
+    pub prediction_ms: Option<f64>,
+}
+
+/// What a condition made of one person's observation.
+#[derive(Clone, Debug, Default)]
+pub struct PersonForecast {
     /// The learned model's prediction, if one ran.
     pub prediction: Option<Prediction>,
     /// The selector's decision (`bnn-oms`).
     pub selection: Option<Selection>,
-    /// T*, s (0 where there is none).
-    pub t_star_s: f64,
-    /// Time spent predicting and selecting, ms (where a learned model ran).
-    pub prediction_ms: Option<f64>,
+}
+
+/// One person's part of a forecast, before it joins the others'.
+struct PersonOutcome {
+    /// The person's obstacles, or why there are none.
+    obstacles: Result<HumanForecast, NoForecast>,
+    /// What the model and selector made of them.
+    person: PersonForecast,
+    /// Time the model took, ms (where one ran).
+    prediction_ms: Option<f64>,
+}
+
+impl ConditionForecast {
+    /// Per person, whether the UMD rejected their observation.
+    pub fn umd_rejected(&self) -> Vec<bool> {
+        self.people
+            .iter()
+            .map(|p| p.selection.is_some_and(|s| !s.accepted))
+            .collect()
+    }
 }
 
 /// Why a condition could not forecast (the episode stops with it).
@@ -355,29 +385,84 @@ impl Forecaster {
         self.recipe.source != ForecastSource::Blind
     }
 
-    /// What the condition makes of `observed` (`None`: not observed, or no
-    /// person). `truth` gives the true future (`oracle` only), `seed` the
-    /// MC-dropout seed of this replan.
+    /// What the condition makes of the people's observations (`observed[i]`
+    /// of person `i`; empty: nobody, or not observed). `truth(i, frames)`
+    /// gives person `i`'s true future (`oracle` only), `seed` the MC-dropout
+    /// seed of this replan (person `i` draws from its own,
+    /// [`crate::scenario::scene::person_seed`]).
     pub fn forecast(
         &self,
-        observed: Option<&Motion>,
-        truth: impl FnOnce(usize) -> Motion,
+        observed: &[Motion],
+        truth: impl Fn(usize, usize) -> Motion,
         seed: u64,
     ) -> Result<ConditionForecast, ForecastError> {
         let mut out = ConditionForecast {
             input: PlanInput::blind(),
-            prediction: None,
-            selection: None,
+            people: Vec::with_capacity(observed.len()),
             t_star_s: 0.0,
             prediction_ms: None,
         };
-        let Some(obs) = observed else {
+        if observed.is_empty() || self.recipe.source == ForecastSource::Blind {
             return Ok(out);
-        };
+        }
+        let mut forecasts = Ok(Vec::with_capacity(observed.len()));
+        let mut fallbacks = Ok(Vec::new());
+        let mut t_star: Option<f64> = None;
+        for (i, obs) in observed.iter().enumerate() {
+            let PersonOutcome {
+                obstacles: forecast,
+                person,
+                prediction_ms: ms,
+            } = self.forecast_person(
+                obs,
+                |frames| truth(i, frames),
+                crate::scenario::scene::person_seed(seed, i),
+            )?;
+            if let Some(ms) = ms {
+                *out.prediction_ms.get_or_insert(0.0) += ms;
+            }
+            if let Some(sel) = person.selection {
+                let t = sel.pick.trustworthy_frames as f64 / FPS;
+                t_star = Some(t_star.map_or(t, |s: f64| s.min(t)));
+            }
+            // The first person without a forecast sends the plan to the fallback.
+            match (&mut forecasts, forecast) {
+                (Ok(all), Ok(f)) => all.push(f),
+                (Ok(_), Err(why)) => forecasts = Err(why),
+                (Err(_), _) => {}
+            }
+            match (
+                &mut fallbacks,
+                fallback_forecasts(self.fallback, Some(obs), self.frames, self.lag),
+            ) {
+                (Ok(all), Ok(f)) => all.extend(f),
+                (Ok(_), Err(e)) => fallbacks = Err(e),
+                (Err(_), _) => {}
+            }
+            out.people.push(person);
+        }
+        out.t_star_s = t_star.unwrap_or(0.0);
+        out.input.forecasts = forecasts;
+        out.input.fallback = fallbacks;
+        Ok(out)
+    }
+
+    /// One person's forecast as obstacles, what the model and selector made
+    /// of it, and the time the model took.
+    fn forecast_person(
+        &self,
+        obs: &Motion,
+        truth: impl FnOnce(usize) -> Motion,
+        seed: u64,
+    ) -> Result<PersonOutcome, ForecastError> {
         let k = self.frames;
         let failed = |e: PlanError| NoForecast::Failed(e.to_string());
-        let forecast: Result<HumanForecast, NoForecast> = match self.recipe.source {
-            ForecastSource::Blind => return Ok(out),
+        let mut person = PersonForecast::default();
+        let mut ms = None;
+        let forecast = match self.recipe.source {
+            ForecastSource::Blind => Err(NoForecast::Failed(
+                "a blind condition forecasts nobody".into(),
+            )),
             ForecastSource::CurrentPose => current_pose(obs, k).map_err(failed),
             ForecastSource::ZeroVelocity => {
                 baseline(&ZeroVelocity, obs, k, self.lag).map_err(failed)
@@ -389,24 +474,23 @@ impl Forecaster {
             ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
                 let start = Instant::now();
                 let (prediction, selection) = self.predict(obs, seed)?;
-                out.prediction_ms = Some(start.elapsed().as_secs_f64() * 1e3);
-                if let Some(sel) = selection {
-                    out.t_star_s = sel.pick.trustworthy_frames as f64 / FPS;
-                }
+                ms = Some(start.elapsed().as_secs_f64() * 1e3);
                 let f = self
                     .learned_obstacles(obs, &prediction, selection)
                     .map(|f| f.advanced(self.lag));
-                out.prediction = Some(match self.lag {
+                person.prediction = Some(match self.lag {
                     0 => prediction,
                     lag => prediction.advance(lag),
                 });
-                out.selection = selection;
+                person.selection = selection;
                 f
             }
         };
-        out.input.forecasts = forecast.map(|f| vec![f]);
-        out.input.fallback = fallback_forecasts(self.fallback, Some(obs), k, self.lag);
-        Ok(out)
+        Ok(PersonOutcome {
+            obstacles: forecast,
+            person,
+            prediction_ms: ms,
+        })
     }
 
     /// Runs the learned model (and the selector, for the gated rule).

@@ -81,11 +81,37 @@ pub struct ContactRecord {
     pub end_s: f64,
     /// The arm link.
     pub robot_link: String,
+    /// The person touched (their index in the scene; absent in files: 0).
+    #[serde(default, skip_serializing_if = "is_first")]
+    pub person: usize,
     /// Segment, body region, class and speeds.
     #[serde(flatten)]
     pub pfl: PflRecord,
     /// Deepest penetration, m.
     pub max_depth_m: f64,
+}
+
+fn is_first(i: &usize) -> bool {
+    *i == 0
+}
+
+fn one_person(people: &[PersonMetrics]) -> bool {
+    people.len() < 2
+}
+
+/// One person's share of an episode with several people.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PersonMetrics {
+    /// Robot–person contact events.
+    pub contacts: usize,
+    /// Of them, with the arm moving (`pfl_ok` or `pfl_violation`).
+    pub moving_contacts: usize,
+    /// Of them, unsafe (`pfl_violation`).
+    pub unsafe_contacts: usize,
+    /// Smallest robot–person distance over the episode, m (1000 if never measured).
+    pub min_clearance_m: f64,
+    /// Replans whose observation of this person the UMD rejected.
+    pub umd_rejections: usize,
 }
 
 /// The metrics of one episode (one scenario, condition and seed).
@@ -181,6 +207,9 @@ pub struct EpisodeMetrics {
     /// What the safety shield did (`+shield` conditions only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<crate::shield::ShieldStats>,
+    /// Per person, in scene order, when the scene has several (absent for one).
+    #[serde(default, skip_serializing_if = "one_person")]
+    pub people: Vec<PersonMetrics>,
 }
 
 #[cfg(test)]

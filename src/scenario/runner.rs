@@ -22,11 +22,11 @@ use super::episode::{Episode, EpisodeRunner};
 use super::error::{OrRunError, RunError, Source};
 use super::metrics::EpisodeMetrics;
 use super::observer::{Observer, PoseSensor, true_future};
-use super::scene::{Arm, build_world, load_arm, load_environment, load_people};
+use super::scene::{Arm, build_world, load_arm, load_environment, load_people, person_seed};
 use super::spec::{ScenarioSpec, UmdFallback};
 use super::tally::{EpisodeEnd, EpisodeTally, ReplanTally};
 use super::task::TaskTracker;
-use crate::motion::FPS;
+use crate::motion::{FPS, Motion};
 use crate::plan::{
     Fallback, MotorGuard, Plan, PlanOutcome, PlanRobot, Planner, PlannerConfig, QpOutcome,
     RobotState, StaticObstacles,
@@ -36,7 +36,7 @@ use crate::predict::input::SensorModel;
 use crate::predict::oms::OmsConfig;
 use crate::predict::registry::load_learned;
 use crate::predict::{Predictor, Selector};
-use crate::record::{Recorder, ReplanRecord};
+use crate::record::{PersonRecord, Recorder, ReplanRecord};
 use crate::shield::Shield;
 use crate::sim::{Monitor, SsmParams, World};
 
@@ -127,7 +127,8 @@ struct EpisodeLoop<'a> {
     recorder: Option<Recorder>,
     planner: Planner,
     forecaster: Forecaster,
-    observer: Observer,
+    /// One sensor per person, each with its own random stream.
+    observers: Vec<Observer>,
     lambda: f64,
     task: TaskTracker,
     guard: MotorGuard,
@@ -222,7 +223,9 @@ impl<'a> EpisodeLoop<'a> {
             seed: episode.seed,
             guard: MotorGuard::new(&arm.goals[0]),
             shield,
-            observer: Observer::new(&spec.sensing, episode.seed),
+            observers: (0..spec.humans.len())
+                .map(|i| Observer::new(&spec.sensing, person_seed(episode.seed, i)))
+                .collect(),
             ticks: (t.duration_s * t.physics_hz as f64).round() as u64,
             physics_per_control: (t.physics_hz / t.control_hz) as u64,
             control_per_replan: (t.control_hz / t.replan_hz) as u64,
@@ -251,18 +254,26 @@ impl<'a> EpisodeLoop<'a> {
             time: now,
         };
         let goal = self.task.target(q);
-        let replay = (self.world.human_count() > 0 && self.forecaster.observes())
-            .then(|| self.world.human_replay(0));
-        let observed = replay.map(|r| self.observer.observe(r, now));
+        let observed: Vec<Motion> = if self.forecaster.observes() {
+            let world = &self.world;
+            self.observers
+                .iter_mut()
+                .enumerate()
+                .map(|(i, o)| o.observe(world.human_replay(i), now))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let seed = self
             .seed
             .wrapping_mul(1_000_003)
             .wrapping_add(self.tally.replans() as u64);
+        let world = &self.world;
         let forecast = self
             .forecaster
             .forecast(
-                observed.as_ref(),
-                |frames| true_future(self.world.human_replay(0), now, frames),
+                &observed,
+                |i, frames| true_future(world.human_replay(i), now, frames),
                 seed,
             )
             .or_run_error(Source::Model, &self.spec.name)?;
@@ -271,6 +282,7 @@ impl<'a> EpisodeLoop<'a> {
             prediction_ms: forecast.prediction_ms,
             planning_ms: outcome.total_ms,
             umd_rejected: outcome.umd_rejected,
+            person_umd_rejections: forecast.umd_rejected(),
             chomp_budget_hit: outcome
                 .chomp
                 .as_ref()
@@ -298,9 +310,16 @@ impl<'a> EpisodeLoop<'a> {
             .iter()
             .map(|q| self.arm.kinematics.forward(q).links[tip].translation.vector)
             .collect();
+        let people: Vec<PersonRecord> = forecast
+            .people
+            .iter()
+            .map(|p| PersonRecord {
+                prediction: p.prediction.as_ref(),
+                selection: p.selection,
+            })
+            .collect();
         let record = ReplanRecord {
-            prediction: forecast.prediction.as_ref(),
-            selection: forecast.selection,
+            people: &people,
             lambda: self.lambda,
             tool_path: &tool_path,
             chomp_cost: outcome.chomp.as_ref().map(|c| c.final_cost),

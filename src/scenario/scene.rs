@@ -224,26 +224,33 @@ pub struct Encounter {
     pub start_shift_s: f64,
 }
 
+/// The seed of person `index`'s own random streams (jitters, sensor) in an
+/// episode seeded `seed`: the first person's is the episode seed itself.
+pub fn person_seed(seed: u64, index: usize) -> u64 {
+    if index == 0 {
+        seed
+    } else {
+        seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+    }
+}
+
 /// Loads and places the scenario's people for `seed`, with the encounter
-/// the seed made of each.
+/// the seed made of each; two people whose bodies overlap at the start are
+/// refused.
 pub fn load_people(
     spec: &ScenarioSpec,
     seed: u64,
     data: Option<&Path>,
 ) -> Result<Vec<(HumanReplay, Encounter)>, RunError> {
-    if spec.humans.len() > 1 {
-        return Err(RunError::new(
-            Source::Human,
-            &spec.name,
-            "the runner plans around one person per scenario; list at most one [[humans]]",
-        ));
-    }
-    spec.humans
+    let people = spec
+        .humans
         .iter()
-        .map(|h| {
+        .enumerate()
+        .map(|(i, h)| {
+            let own = person_seed(seed, i);
             let encounter = Encounter {
-                time_shift_s: time_jitter(h.placement.time_jitter_s, seed),
-                start_shift_s: start_jitter(h.start_jitter_s, seed),
+                time_shift_s: time_jitter(h.placement.time_jitter_s, own),
+                start_shift_s: start_jitter(h.start_jitter_s, own),
             };
             let shifted = HumanSpec {
                 start_s: h.start_s + encounter.start_shift_s,
@@ -262,7 +269,43 @@ pub fn load_people(
                 HumanReplay::new(&motion, placement).or_run_error(Source::Human, &spec.name)?;
             Ok((replay, encounter))
         })
-        .collect()
+        .collect::<Result<Vec<_>, RunError>>()?;
+    refuse_overlaps(spec, &people)?;
+    Ok(people)
+}
+
+/// Refuses two people whose body capsules overlap at the episode's start.
+fn refuse_overlaps(
+    spec: &ScenarioSpec,
+    people: &[(HumanReplay, Encounter)],
+) -> Result<(), RunError> {
+    let bodies: Vec<_> = people.iter().map(|(r, _)| r.capsules_at(0.0)).collect();
+    for i in 0..bodies.len() {
+        for j in i + 1..bodies.len() {
+            let depth = bodies[i]
+                .iter()
+                .flat_map(|a| bodies[j].iter().map(move |b| (a, b)))
+                .map(|(a, b)| {
+                    crate::plan::geometry::capsule_distance(
+                        &a.a, &a.b, a.radius, &b.a, &b.b, b.radius,
+                    )
+                    .distance
+                })
+                .fold(f64::INFINITY, f64::min);
+            if depth < 0.0 {
+                return Err(RunError::new(
+                    Source::Human,
+                    &spec.name,
+                    format!(
+                        "humans[{i}] and humans[{j}] are inside each other at the start (their bodies overlap by {:.3} m): \
+                         move one (placement.position) or start it later (placement.time_offset_s)",
+                        -depth
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The physics world of an episode: the arm at its first goal, the

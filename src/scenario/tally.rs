@@ -2,7 +2,9 @@
 
 use nalgebra::Vector3;
 
-use super::metrics::{ClassCounts, ContactRecord, EpisodeMetrics, Latency, ReplanTimes};
+use super::metrics::{
+    ClassCounts, ContactRecord, EpisodeMetrics, Latency, PersonMetrics, ReplanTimes,
+};
 use super::scene::Encounter;
 use super::task::TaskTracker;
 use crate::sim::pfl::ContactClass;
@@ -17,6 +19,7 @@ pub struct EpisodeTally {
     closed_loop_ms: Vec<f64>,
     chomp_budget_hits: usize,
     umd_rejections: usize,
+    person_umd_rejections: Vec<usize>,
     replans: usize,
     t_star_sum: f64,
     last_tip: Option<Vector3<f64>>,
@@ -30,8 +33,10 @@ pub struct ReplanTally {
     pub prediction_ms: Option<f64>,
     /// Planning time, ms.
     pub planning_ms: f64,
-    /// Whether the UMD rejected the observation.
+    /// Whether the plan fell back because the UMD rejected an observation.
     pub umd_rejected: bool,
+    /// Per person, whether the UMD rejected their observation.
+    pub person_umd_rejections: Vec<bool>,
     /// Whether CHOMP stopped on its iteration budget.
     pub chomp_budget_hit: bool,
     /// T*, s.
@@ -68,6 +73,7 @@ impl EpisodeTally {
             closed_loop_ms: Vec::new(),
             chomp_budget_hits: 0,
             umd_rejections: 0,
+            person_umd_rejections: Vec::new(),
             replans: 0,
             t_star_sum: 0.0,
             last_tip: None,
@@ -87,6 +93,17 @@ impl EpisodeTally {
             self.prediction_ms.push(ms);
         }
         self.umd_rejections += usize::from(r.umd_rejected);
+        if self.person_umd_rejections.len() < r.person_umd_rejections.len() {
+            self.person_umd_rejections
+                .resize(r.person_umd_rejections.len(), 0);
+        }
+        for (n, rejected) in self
+            .person_umd_rejections
+            .iter_mut()
+            .zip(&r.person_umd_rejections)
+        {
+            *n += usize::from(*rejected);
+        }
         self.t_star_sum += r.t_star_s;
         self.planning_ms.push(r.planning_ms);
         self.closed_loop_ms
@@ -150,6 +167,7 @@ impl EpisodeTally {
                 None => f64::INFINITY,
             })
             .fold(0.0, f64::max);
+        let people = person_metrics(summary, &contacts, &self.person_umd_rejections);
         let robot_moving_s = summary.robot_moving_ticks as f64 / end.physics_hz as f64;
         let ssm_violation_s = summary.ssm_violation_ticks as f64 / end.physics_hz as f64;
         EpisodeMetrics {
@@ -202,8 +220,40 @@ impl EpisodeTally {
             chomp_budget_hits: self.chomp_budget_hits,
             duration_s: end.duration_s,
             shield: None,
+            people,
         }
     }
+}
+
+/// Each person's contacts, clearance and UMD rejections.
+fn person_metrics(
+    summary: &MonitorSummary,
+    contacts: &[ContactRecord],
+    umd_rejections: &[usize],
+) -> Vec<PersonMetrics> {
+    summary
+        .person_min_clearance
+        .iter()
+        .enumerate()
+        .map(|(i, &clearance)| {
+            let mine = || contacts.iter().filter(move |c| c.person == i);
+            PersonMetrics {
+                contacts: mine().count(),
+                moving_contacts: mine()
+                    .filter(|c| c.pfl.class != ContactClass::RobotStill)
+                    .count(),
+                unsafe_contacts: mine()
+                    .filter(|c| c.pfl.class == ContactClass::PflViolation)
+                    .count(),
+                min_clearance_m: if clearance.is_finite() {
+                    clearance
+                } else {
+                    1e3
+                },
+                umd_rejections: umd_rejections.get(i).copied().unwrap_or(0),
+            }
+        })
+        .collect()
 }
 
 /// `v` rounded to 0.01 (ms: finer than any timer's noise, and short files).
@@ -222,6 +272,7 @@ fn contact_records(summary: &MonitorSummary) -> Vec<ContactRecord> {
                 start_s: e.start,
                 end_s: e.end,
                 robot_link: e.a.clone(),
+                person: e.person.unwrap_or(0),
                 pfl: p.clone(),
                 max_depth_m: e.max_depth,
             })

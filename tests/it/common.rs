@@ -126,5 +126,6 @@ pub fn quiet_episode(
         chomp_budget_hits: 0,
         duration_s: 15.0,
         shield: None,
+        people: Vec::new(),
     }
 }

@@ -112,7 +112,7 @@ fn conditions_parse_and_missing_inputs_are_errors() {
     let observed = standing(1.2, 0.0, 10);
     let forecaster = Forecaster::new(Condition::BnnOms, None, 8, None, 50, Fallback::default());
     let e = forecaster
-        .forecast(Some(&observed), |_| observed.clone(), 0)
+        .forecast(std::slice::from_ref(&observed), |_, _| observed.clone(), 0)
         .err()
         .expect("bnn-oms without a model");
     assert!(e.to_string().contains("bnn-oms"), "{e}");
@@ -159,9 +159,9 @@ pub(crate) fn condition_input(
         DEFAULT_WAYPOINTS,
         fallback,
     );
-    let future = |_| truth.cloned().unwrap_or_else(|| observed.clone());
+    let future = |_, _| truth.cloned().unwrap_or_else(|| observed.clone());
     forecaster
-        .forecast(Some(observed), future, 0)
+        .forecast(std::slice::from_ref(observed), future, 0)
         .unwrap_or_else(|e| panic!("{condition}: {e}"))
         .input
 }
@@ -202,7 +202,7 @@ fn a_latency_is_compensated_by_forecasting_from_the_observations_time() {
             let f = Forecaster::new(condition, model.clone(), 1, None, 50, Fallback::default())
                 .with_latency_frames(lag);
             let out = f
-                .forecast(Some(&observed), |_| observed.clone(), 0)
+                .forecast(std::slice::from_ref(&observed), |_, _| observed.clone(), 0)
                 .unwrap();
             out.input.forecasts.unwrap().remove(0)
         };

@@ -29,6 +29,7 @@ fn episode(
             start_s: 1.0,
             end_s: 1.2,
             robot_link: "link7".into(),
+            person: 0,
             pfl: PflRecord {
                 human_segment: "left_hand".into(),
                 body_region: BodyRegion::Hand,

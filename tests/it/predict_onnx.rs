@@ -38,9 +38,12 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// A mean and a σ, flat.
+type MeanSigma = (Vec<f32>, Vec<f32>);
+
 /// Runs a fixture's model on its input and masks through tract; returns
 /// (tract's mean, σ) and (PyTorch's mean, σ).
-fn run_fixture(json: &str) -> ((Vec<f32>, Vec<f32>), (Vec<f32>, Vec<f32>)) {
+fn run_fixture(json: &str) -> (MeanSigma, MeanSigma) {
     let f = fixture_json(json);
     let (net, _, _) = OnnxNet::load(&fixture_dir().join(f["model"].as_str().unwrap())).unwrap();
     let rows = f["rows"].as_u64().unwrap() as usize;
@@ -162,7 +165,8 @@ fn set_dim(v: &mut pb::ValueInfoProto, axis: usize, value: i64) {
 #[test]
 fn contract_violations_are_refused_naming_the_file_and_the_tensor() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: Vec<(&str, Box<dyn FnOnce(&mut pb::ModelProto)>, &str)> = vec![
+    type Edit = Box<dyn FnOnce(&mut pb::ModelProto)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "renamed.onnx",
             Box::new(|p| {

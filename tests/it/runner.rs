@@ -474,3 +474,101 @@ fn a_root_relative_model_is_refused_by_the_runner() {
         "{err}"
     );
 }
+
+/// The demo, cut to `seconds`, with `extra` (TOML `[[humans]]` tables)
+/// added after its person; written into `dir` and loaded.
+fn demo_with_people(dir: &std::path::Path, seconds: f64, extra: &str) -> ScenarioSpec {
+    let file = super::common::short_demo(dir, seconds);
+    let text = std::fs::read_to_string(&file).unwrap();
+    let at = text
+        .find("[timing]")
+        .expect("the demo has a [timing] table");
+    std::fs::write(&file, format!("{}{extra}\n{}", &text[..at], &text[at..])).unwrap();
+    let mut spec = ScenarioSpec::load(&file).unwrap();
+    spec.predictor.model = Some(root().join("models/fmp-default"));
+    spec.predictor.seq2seq_model = Some(root().join("models/seq2seq-default"));
+    spec
+}
+
+/// A second person, walking behind the arm's base and back.
+const COLLEAGUE: &str = r#"
+[[humans]]
+source = "synthetic"
+script = { start = [-1.0, -1.8], heading_deg = 90.0, actions = [
+  { kind = "walk", waypoints = [[-0.9, 1.8]], speed = 0.9 },
+  { kind = "walk", waypoints = [[-1.0, -1.8]], speed = 0.9 },
+] }
+"#;
+
+#[test]
+fn two_people_are_observed_predicted_and_measured_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = demo_with_people(dir.path(), 6.0, COLLEAGUE);
+    assert_eq!(spec.humans.len(), 2);
+    let record = dir.path().join("two.rrd");
+    let options = EpisodeOptions {
+        record: Some(record.clone()),
+        record_every: 10,
+    };
+    let m = episode(&spec, Condition::BnnOms, 1, &options);
+    assert_eq!(m.people.len(), 2, "{m:?}");
+    assert_eq!(m.encounters.len(), 2);
+    // The episode's clearance is the smaller of the two people's.
+    let least = m.people[0].min_clearance_m.min(m.people[1].min_clearance_m);
+    assert!((m.min_clearance_m - least).abs() < 1e-12, "{m:?}");
+    // The colleague behind the base stays farther from the arm than the
+    // demo's person, who reaches into its workspace.
+    assert!(
+        m.people[1].min_clearance_m > m.people[0].min_clearance_m,
+        "{:?}",
+        m.people
+    );
+    let per_person: usize = m.people.iter().map(|p| p.contacts).sum();
+    assert_eq!(per_person, m.contacts.len());
+    // Every replan judged each person: the UMD counts are per person, and a
+    // replan falls back when either is rejected.
+    let rejected: usize = m.people.iter().map(|p| p.umd_rejections).sum();
+    assert!(m.umd_rejections <= rejected && rejected <= 2 * m.umd_rejections);
+    // The recording shows each person's samples and decisions.
+    let content = safehri::record::readback::RecordingContent::read(&record).unwrap();
+    for entity in [
+        "/world/prediction/samples",
+        "/world/prediction/person1/samples",
+        "/plan/umd_accepted",
+        "/plan/person1/umd_accepted",
+    ] {
+        assert!(
+            content.entity(entity).is_some(),
+            "{entity} missing from the recording: {:?}",
+            content.entities.keys().collect::<Vec<_>>()
+        );
+    }
+    // The same episode again: identical.
+    let again = episode(&spec, Condition::BnnOms, 1, &EpisodeOptions::default());
+    assert_eq!(deterministic_part(&m), deterministic_part(&again));
+    // Planning around the truth of both, the arm makes no unsafe contact.
+    let oracle = episode(&spec, Condition::Oracle, 1, &EpisodeOptions::default());
+    assert!(!oracle.unsafe_contact, "{:?}", oracle.contacts);
+}
+
+#[test]
+fn too_many_people_or_people_inside_each_other_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = super::common::short_demo(dir.path(), 1.0);
+    let text = std::fs::read_to_string(&file).unwrap();
+    let at = text.find("[timing]").unwrap();
+    let five = format!("{}{}\n{}", &text[..at], COLLEAGUE.repeat(4), &text[at..]);
+    let err = ScenarioSpec::parse(&file, &five).unwrap_err().to_string();
+    assert!(
+        err.contains("short-demo.toml") && err.contains("humans") && err.contains("at most 4"),
+        "{err}"
+    );
+    // A second copy of the demo's person stands where the first does.
+    let first = &text[text.find("[[humans]]").unwrap()..at];
+    let twin = demo_with_people(dir.path(), 1.0, first);
+    let err = setup_error(&twin, Condition::None).to_string();
+    assert!(
+        err.contains("humans[0] and humans[1] are inside each other"),
+        "{err}"
+    );
+}

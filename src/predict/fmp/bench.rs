@@ -21,7 +21,10 @@ use crate::predict::oms::OmsConfig;
 /// Result of `safehri bench predict`.
 #[derive(Clone, Debug, Serialize)]
 pub struct PredictBench {
-    /// Median wall time of one prediction, ms.
+    /// People predicted per replan (one prediction each, in turn, as the
+    /// runner does).
+    pub people: usize,
+    /// Median wall time of predicting every person once, ms.
     pub median_ms: f64,
     /// 95th percentile, ms.
     pub p95_ms: f64,
@@ -103,49 +106,75 @@ pub fn test_observation(frames: usize) -> Motion {
     Motion::new(JOINTS, pos)
 }
 
-/// Times `iters` predictions of `samples` samples (after 3 warm-up runs).
+/// Times `iters` rounds of predictions of `samples` samples (after 3
+/// warm-up runs) for each count of `people`: a round predicts that many
+/// people one after another (each its own observation and seed, as the
+/// runner does). The counts alternate within every iteration, so that the
+/// machine's load falls on all of them alike.
 pub fn bench_predict(
     predictor: &LearnedPredictor,
     samples: usize,
     iters: usize,
     model: String,
-) -> Result<PredictBench, crate::predict::PredictError> {
+    people: &[usize],
+) -> Result<Vec<PredictBench>, crate::predict::PredictError> {
     let cfg = &predictor.meta().net;
-    let obs = test_observation(cfg.observed);
+    let most = people.iter().copied().max().unwrap_or(1);
+    // Each person seen from a place of their own: the test window shifted.
+    let observations: Vec<Motion> = (0..most)
+        .map(|p| {
+            let base = test_observation(cfg.observed);
+            let shift = Vector3::new(0.3 * p as f64, -0.2 * p as f64, 0.0);
+            Motion::new(
+                base.joints(),
+                base.positions().iter().map(|q| q + shift).collect(),
+            )
+        })
+        .collect();
     let req = PredictRequest {
         frames: cfg.predicted,
         samples,
         seed: 7,
     };
     for _ in 0..3 {
-        predictor.predict_timed(&obs, &req)?;
+        predictor.predict_timed(&observations[0], &req)?;
     }
-    let mut total = Vec::with_capacity(iters);
-    let mut fwd = Vec::with_capacity(iters);
+    let mut total = vec![Vec::with_capacity(iters); people.len()];
+    let mut fwd = vec![Vec::with_capacity(iters); people.len()];
     for i in 0..iters.max(1) {
-        let req = PredictRequest {
-            seed: i as u64,
-            ..req
-        };
-        let t = Instant::now();
-        let (_, timing) = predictor.predict_timed(&obs, &req)?;
-        total.push(t.elapsed().as_secs_f64() * 1e3);
-        fwd.push(timing.forward_ms);
+        for (c, &n) in people.iter().enumerate() {
+            let t = Instant::now();
+            let mut forward_ms = 0.0;
+            for (p, obs) in observations[..n].iter().enumerate() {
+                let req = PredictRequest {
+                    seed: i as u64 * 16 + p as u64,
+                    ..req
+                };
+                forward_ms += predictor.predict_timed(obs, &req)?.1.forward_ms;
+            }
+            total[c].push(t.elapsed().as_secs_f64() * 1e3);
+            fwd[c].push(forward_ms);
+        }
     }
-    Ok(PredictBench {
-        median_ms: percentile(&mut total.clone(), 0.5),
-        p95_ms: percentile(&mut total, 0.95),
-        forward_median_ms: percentile(&mut fwd, 0.5),
-        samples,
-        hidden: cfg.hidden,
-        backend: predictor.backend().to_string(),
-        engine: format!("{:?}", predictor.engine()).to_lowercase(),
-        observed: cfg.observed,
-        predicted: cfg.predicted,
-        iters: iters.max(1),
-        threads: rayon::current_num_threads(),
-        model,
-    })
+    Ok(people
+        .iter()
+        .zip(total.iter_mut().zip(fwd.iter_mut()))
+        .map(|(&n, (total, fwd))| PredictBench {
+            people: n,
+            median_ms: percentile(&mut total.clone(), 0.5),
+            p95_ms: percentile(total, 0.95),
+            forward_median_ms: percentile(fwd, 0.5),
+            samples,
+            hidden: cfg.hidden,
+            backend: predictor.backend().to_string(),
+            engine: format!("{:?}", predictor.engine()).to_lowercase(),
+            observed: cfg.observed,
+            predicted: cfg.predicted,
+            iters: iters.max(1),
+            threads: rayon::current_num_threads(),
+            model: model.clone(),
+        })
+        .collect())
 }
 
 /// Result of `safehri bench train`.

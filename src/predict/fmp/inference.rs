@@ -57,6 +57,7 @@ pub struct LearnedPredictor {
 }
 
 /// What runs the forward pass.
+#[allow(clippy::large_enum_variant)] // one value per model; boxing buys nothing
 #[derive(Debug)]
 enum Network {
     /// A model folder's burn network, with the native CPU path when in use.

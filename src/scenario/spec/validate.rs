@@ -68,6 +68,8 @@ const REGION_MASS_KG: Bounds = Bounds::above(0.0, 1000.0, "kilograms");
 /// A key and what is wrong with its value.
 type Problem = (String, String);
 
+use crate::motion::MAX_PEOPLE;
+
 /// `value` within `bounds`, else a problem at `place`.
 fn number(place: &str, bounds: &Bounds, value: f64) -> Result<(), Problem> {
     bounds.check(value).map_err(|e| (place.to_string(), e))
@@ -109,6 +111,15 @@ impl ScenarioSpec {
         self.check_header()?;
         self.check_places()?;
         self.task.check()?;
+        if self.humans.len() > MAX_PEOPLE {
+            return Err((
+                "humans".into(),
+                format!(
+                    "{} people; a scenario has at most {MAX_PEOPLE} [[humans]]",
+                    self.humans.len()
+                ),
+            ));
+        }
         for (i, h) in self.humans.iter().enumerate() {
             h.check(&format!("humans[{i}]"))?;
         }

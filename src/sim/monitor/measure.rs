@@ -117,18 +117,23 @@ pub(super) fn arm_spheres(world: &World) -> Vec<ArmSphere> {
         .collect()
 }
 
-/// Robot-human contacts into `contacts`, and the smallest robot-human
-/// distance with its pair.
+/// Robot-human contacts into `contacts`, the smallest robot-human
+/// distance with its pair, and each person's smallest distance (`per_person`,
+/// one entry per person).
 pub(super) fn robot_human(
     world: &World,
     spheres: &[ArmSphere],
     contacts: &mut Vec<ContactSample>,
+    per_person: &mut Vec<f64>,
 ) -> (f64, Option<BestPair>) {
     let model = world.model();
     let cols = world.arm_colliders();
-    let mut best = f64::INFINITY;
+    let mut best_all = f64::INFINITY;
     let mut best_pair: Option<BestPair> = None;
+    per_person.clear();
     for h in 0..world.human_count() {
+        // Each person's own minimum: the search prunes against it.
+        let mut best = f64::INFINITY;
         let caps = world.human_capsules(h);
         let mut cands: Vec<(f64, usize, usize)> = Vec::new();
         for (ci, (c, r, _)) in spheres.iter().enumerate() {
@@ -142,6 +147,7 @@ pub(super) fn robot_human(
         // first, then the pairs whose bound is below max(its distance,
         // 0), in order of their bounds.
         let Some(k) = (0..cands.len()).min_by(|&x, &y| cands[x].0.total_cmp(&cands[y].0)) else {
+            per_person.push(best);
             continue;
         };
         let first = cands.swap_remove(k);
@@ -167,6 +173,7 @@ pub(super) fn robot_human(
                         kind: ContactKind::RobotHuman,
                         a: model.links[cols[ci].link].name.clone(),
                         b: format!("human{h}/{}", SEGMENTS[si].name),
+                        person: Some(h),
                         depth: -d,
                         robot_speed: v_r.norm(),
                         relative_speed: (v_r - v_h).dot(&v3(c.normal1)),
@@ -174,19 +181,23 @@ pub(super) fn robot_human(
                 }
                 if d < best {
                     best = d;
-                    best_pair = Some((
-                        ci,
-                        h,
-                        si,
-                        Point3::from(v3(c.point1)),
-                        Point3::from(v3(c.point2)),
-                        v3(c.normal1),
-                    ));
+                    if d < best_all {
+                        best_all = d;
+                        best_pair = Some((
+                            ci,
+                            h,
+                            si,
+                            Point3::from(v3(c.point1)),
+                            Point3::from(v3(c.point2)),
+                            v3(c.normal1),
+                        ));
+                    }
                 }
             }
         }
+        per_person.push(best);
     }
-    (best, best_pair)
+    (best_all, best_pair)
 }
 
 /// Contacts of the arm with static objects (the arm's root link is
@@ -215,6 +226,7 @@ pub(super) fn environment_contacts(
                         kind: ContactKind::Environment,
                         a: model.links[cols[ci].link].name.clone(),
                         b: format!("{}/{}", obj.model.name, obj.model.links[ec.link].name),
+                        person: None,
                         depth: -(k.dist as f64),
                         robot_speed: 0.0,
                         relative_speed: 0.0,

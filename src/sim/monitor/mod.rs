@@ -59,6 +59,8 @@ pub struct ContactSample {
     pub a: String,
     /// Human segment (`human0/left_hand`), arm link, or object link name.
     pub b: String,
+    /// Robot–human only: the person's index in the scene.
+    pub person: Option<usize>,
     /// Penetration depth, m (≥ 0).
     pub depth: f64,
     /// Robot–human only: the robot contact point's speed, m/s.
@@ -96,6 +98,9 @@ pub struct ContactEvent {
     pub a: String,
     /// The other part (see [`ContactSample::b`]).
     pub b: String,
+    /// Robot–human only: the person's index in the scene (`b` names it too).
+    #[serde(skip)]
+    pub person: Option<usize>,
     /// Time of the first tick in contact, s.
     pub start: f64,
     /// Time of the first tick no longer in contact (or the last tick seen,
@@ -156,6 +161,8 @@ pub struct MonitorSummary {
     pub ticks: u64,
     /// Minimum clearance over all ticks, m.
     pub min_clearance: f64,
+    /// Each person's minimum clearance over all ticks, m (in scene order).
+    pub person_min_clearance: Vec<f64>,
     /// Time of the minimum clearance, s.
     pub min_clearance_time: f64,
     /// Closest pair at that time.
@@ -192,6 +199,7 @@ pub struct Monitor {
     ended: Vec<usize>,
     ticks: u64,
     min_clearance: f64,
+    person_min_clearance: Vec<f64>,
     min_time: f64,
     min_pair: Option<ClosestPair>,
     violations: u64,
@@ -242,6 +250,7 @@ impl Monitor {
             ended: Vec::new(),
             ticks: 0,
             min_clearance: f64::INFINITY,
+            person_min_clearance: Vec::new(),
             min_time: 0.0,
             min_pair: None,
             violations: 0,
@@ -277,7 +286,15 @@ impl Monitor {
         self.ended.clear();
         let spheres = arm_spheres(world);
         let mut contacts = Vec::new();
-        let (best, best_pair) = robot_human(world, &spheres, &mut contacts);
+        let mut per_person = Vec::with_capacity(world.human_count());
+        let (best, best_pair) = robot_human(world, &spheres, &mut contacts, &mut per_person);
+        if self.person_min_clearance.len() < per_person.len() {
+            self.person_min_clearance
+                .resize(per_person.len(), f64::INFINITY);
+        }
+        for (m, d) in self.person_min_clearance.iter_mut().zip(&per_person) {
+            *m = m.min(*d);
+        }
         self.self_contacts(world, &spheres, &mut contacts);
         environment_contacts(world, &spheres, &mut contacts);
         let merged = merge_samples(contacts);
@@ -337,6 +354,7 @@ impl Monitor {
                     kind: ContactKind::SelfContact,
                     a: model.links[cols[i].link].name.clone(),
                     b: model.links[cols[j].link].name.clone(),
+                    person: None,
                     depth: -(c.dist as f64),
                     robot_speed: 0.0,
                     relative_speed: 0.0,
@@ -406,6 +424,7 @@ impl Monitor {
                         kind: s.kind,
                         a: s.a.clone(),
                         b: s.b.clone(),
+                        person: s.person,
                         start: time,
                         end: time,
                         duration: 0.0,
@@ -485,6 +504,7 @@ impl Monitor {
         MonitorSummary {
             ticks: self.ticks,
             min_clearance: self.min_clearance,
+            person_min_clearance: self.person_min_clearance.clone(),
             min_clearance_time: self.min_time,
             min_clearance_pair: self.min_pair.clone(),
             ssm_violation_ticks: self.violations,
