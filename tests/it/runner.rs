@@ -391,7 +391,9 @@ fn a_time_jitter_gives_each_seed_its_own_moment_and_every_condition_the_same() {
         v
     };
     // Without jitter, `none` (blind to sensing noise) is the same for every seed.
-    spec.humans[0].placement.time_jitter_s = 0.0;
+    for h in &mut spec.humans {
+        h.placement.time_jitter_s = 0.0;
+    }
     let a = episode(&spec, Condition::None, 1, &EpisodeOptions::default());
     let b = episode(&spec, Condition::None, 2, &EpisodeOptions::default());
     assert_eq!(strip(&a), strip(&b));
@@ -490,7 +492,7 @@ fn demo_with_people(dir: &std::path::Path, seconds: f64, extra: &str) -> Scenari
     spec
 }
 
-/// A second person, walking behind the arm's base and back.
+/// One more person, walking behind the arm's base and back.
 const COLLEAGUE: &str = r#"
 [[humans]]
 source = "synthetic"
@@ -503,7 +505,9 @@ script = { start = [-1.0, -1.8], heading_deg = 90.0, actions = [
 #[test]
 fn two_people_are_observed_predicted_and_measured_each() {
     let dir = tempfile::tempdir().unwrap();
-    let spec = demo_with_people(dir.path(), 6.0, COLLEAGUE);
+    // The demo's two people: one reaching in from the far side, one
+    // beside the pick point.
+    let spec = demo(10.0);
     assert_eq!(spec.humans.len(), 2);
     let record = dir.path().join("two.rrd");
     let options = EpisodeOptions {
@@ -516,13 +520,6 @@ fn two_people_are_observed_predicted_and_measured_each() {
     // The episode's clearance is the smaller of the two people's.
     let least = m.people[0].min_clearance_m.min(m.people[1].min_clearance_m);
     assert!((m.min_clearance_m - least).abs() < 1e-12, "{m:?}");
-    // The colleague behind the base stays farther from the arm than the
-    // demo's person, who reaches into its workspace.
-    assert!(
-        m.people[1].min_clearance_m > m.people[0].min_clearance_m,
-        "{:?}",
-        m.people
-    );
     let per_person: usize = m.people.iter().map(|p| p.contacts).sum();
     assert_eq!(per_person, m.contacts.len());
     // Every replan judged each person: the UMD counts are per person, and a
@@ -549,6 +546,16 @@ fn two_people_are_observed_predicted_and_measured_each() {
     // Planning around the truth of both, the arm makes no unsafe contact.
     let oracle = episode(&spec, Condition::Oracle, 1, &EpisodeOptions::default());
     assert!(!oracle.unsafe_contact, "{:?}", oracle.contacts);
+    // The report breaks the figures down per person.
+    let report = safehri::experiment::report::Report::from_episodes(&[m.clone(), oracle]);
+    let oms = report.conditions.get("bnn-oms").unwrap();
+    assert_eq!(oms.people.len(), 2);
+    assert_eq!(oms.people[1].min_clearance_m, m.people[1].min_clearance_m);
+    let md = report.markdown();
+    assert!(
+        md.contains("| condition | person |") && md.contains("| bnn-oms | 2 |"),
+        "{md}"
+    );
 }
 
 #[test]
@@ -557,18 +564,20 @@ fn too_many_people_or_people_inside_each_other_are_refused() {
     let file = super::common::short_demo(dir.path(), 1.0);
     let text = std::fs::read_to_string(&file).unwrap();
     let at = text.find("[timing]").unwrap();
-    let five = format!("{}{}\n{}", &text[..at], COLLEAGUE.repeat(4), &text[at..]);
+    let five = format!("{}{}\n{}", &text[..at], COLLEAGUE.repeat(3), &text[at..]);
     let err = ScenarioSpec::parse(&file, &five).unwrap_err().to_string();
     assert!(
         err.contains("short-demo.toml") && err.contains("humans") && err.contains("at most 4"),
         "{err}"
     );
-    // A second copy of the demo's person stands where the first does.
-    let first = &text[text.find("[[humans]]").unwrap()..at];
+    // A copy of the demo's first person stands where the first does.
+    let start = text.find("[[humans]]").unwrap();
+    let end = start + 1 + text[start + 1..].find("[[humans]]").unwrap();
+    let first = &text[start..end];
     let twin = demo_with_people(dir.path(), 1.0, first);
     let err = setup_error(&twin, Condition::None).to_string();
     assert!(
-        err.contains("humans[0] and humans[1] are inside each other"),
+        err.contains("humans[0] and humans[2] are inside each other"),
         "{err}"
     );
 }
