@@ -159,7 +159,8 @@ pub fn fnv1a64(bytes: &[u8]) -> String {
     format!("{h:016x}")
 }
 
-fn invalid(path: &Path, problem: impl Into<String>) -> ModelFileError {
+/// A [`ModelFileError::Invalid`] naming `path`.
+pub(crate) fn invalid(path: &Path, problem: impl Into<String>) -> ModelFileError {
     ModelFileError::Invalid {
         path: path.to_owned(),
         problem: problem.into(),
