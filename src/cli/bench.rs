@@ -210,10 +210,13 @@ fn bench_predict(args: BenchPredictArgs) -> Result<()> {
     }
     for b in &runs[1..] {
         println!(
-            "median prediction time, {} people against {}: {:.2}x",
+            "median prediction time, {} people against {}: {:.2}x batched ({:.2} ms), {:.2}x one after another ({:.2} ms)",
             b.people,
             runs[0].people,
-            b.median_ms / runs[0].median_ms
+            b.median_ms / runs[0].median_ms,
+            b.median_ms,
+            b.sequential_median_ms / runs[0].median_ms,
+            b.sequential_median_ms
         );
     }
     save_json(json.as_deref(), &runs)

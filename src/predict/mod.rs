@@ -162,4 +162,21 @@ pub trait Predictor: Send + Sync {
         observed: &Motion,
         request: &PredictRequest,
     ) -> Result<Prediction, PredictError>;
+
+    /// Predicts several observations (people), `observed[i]` with
+    /// `requests[i]`, batched where the predictor can (a learned model runs
+    /// them in one forward pass); one after another by default. Each
+    /// prediction is the one [`Predictor::predict`] gives alone, to float
+    /// rounding.
+    fn predict_many(
+        &self,
+        observed: &[Motion],
+        requests: &[PredictRequest],
+    ) -> Result<Vec<Prediction>, PredictError> {
+        observed
+            .iter()
+            .zip(requests)
+            .map(|(obs, req)| self.predict(obs, req))
+            .collect()
+    }
 }

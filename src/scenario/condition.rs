@@ -306,16 +306,6 @@ pub struct PersonForecast {
     pub selection: Option<Selection>,
 }
 
-/// One person's part of a forecast, before it joins the others'.
-struct PersonOutcome {
-    /// The person's obstacles, or why there are none.
-    obstacles: Result<HumanForecast, NoForecast>,
-    /// What the model and selector made of them.
-    person: PersonForecast,
-    /// Time the model took, ms (where one ran).
-    prediction_ms: Option<f64>,
-}
-
 impl ConditionForecast {
     /// Per person, whether the UMD rejected their observation.
     pub fn umd_rejected(&self) -> Vec<bool> {
@@ -405,22 +395,22 @@ impl Forecaster {
         if observed.is_empty() || self.recipe.source == ForecastSource::Blind {
             return Ok(out);
         }
+        // A learned model predicts everyone in one batched pass.
+        let mut learned = match self.recipe.source {
+            ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
+                let start = Instant::now();
+                let all = self.predict(observed, seed)?;
+                out.prediction_ms = Some(start.elapsed().as_secs_f64() * 1e3);
+                all.into_iter().map(Some).collect()
+            }
+            _ => vec![None; observed.len()],
+        };
         let mut forecasts = Ok(Vec::with_capacity(observed.len()));
         let mut fallbacks = Ok(Vec::new());
         let mut t_star: Option<f64> = None;
         for (i, obs) in observed.iter().enumerate() {
-            let PersonOutcome {
-                obstacles: forecast,
-                person,
-                prediction_ms: ms,
-            } = self.forecast_person(
-                obs,
-                |frames| truth(i, frames),
-                crate::scenario::scene::person_seed(seed, i),
-            )?;
-            if let Some(ms) = ms {
-                *out.prediction_ms.get_or_insert(0.0) += ms;
-            }
+            let (forecast, person) =
+                self.forecast_person(obs, |frames| truth(i, frames), learned[i].take());
             if let Some(sel) = person.selection {
                 let t = sel.pick.trustworthy_frames as f64 / FPS;
                 t_star = Some(t_star.map_or(t, |s: f64| s.min(t)));
@@ -447,34 +437,20 @@ impl Forecaster {
         Ok(out)
     }
 
-    /// One person's forecast as obstacles, what the model and selector made
-    /// of it, and the time the model took.
+    /// One person's forecast as obstacles (or why there is none) and what
+    /// the model and selector made of them; `learned` is the learned
+    /// model's prediction and selection for this person, where one ran.
     fn forecast_person(
         &self,
         obs: &Motion,
         truth: impl FnOnce(usize) -> Motion,
-        seed: u64,
-    ) -> Result<PersonOutcome, ForecastError> {
+        learned: Option<(Prediction, Option<Selection>)>,
+    ) -> (Result<HumanForecast, NoForecast>, PersonForecast) {
         let k = self.frames;
         let failed = |e: PlanError| NoForecast::Failed(e.to_string());
         let mut person = PersonForecast::default();
-        let mut ms = None;
-        let forecast = match self.recipe.source {
-            ForecastSource::Blind => Err(NoForecast::Failed(
-                "a blind condition forecasts nobody".into(),
-            )),
-            ForecastSource::CurrentPose => current_pose(obs, k).map_err(failed),
-            ForecastSource::ZeroVelocity => {
-                baseline(&ZeroVelocity, obs, k, self.lag).map_err(failed)
-            }
-            ForecastSource::ConstantVelocity => {
-                baseline(&ConstantVelocity, obs, k, self.lag).map_err(failed)
-            }
-            ForecastSource::Truth => HumanForecast::from_motion(obs, &truth(k)).map_err(failed),
-            ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
-                let start = Instant::now();
-                let (prediction, selection) = self.predict(obs, seed)?;
-                ms = Some(start.elapsed().as_secs_f64() * 1e3);
+        let forecast = match (self.recipe.source, learned) {
+            (_, Some((prediction, selection))) => {
                 let f = self
                     .learned_obstacles(obs, &prediction, selection)
                     .map(|f| f.advanced(self.lag));
@@ -485,20 +461,34 @@ impl Forecaster {
                 person.selection = selection;
                 f
             }
+            (ForecastSource::Blind, None) => Err(NoForecast::Failed(
+                "a blind condition forecasts nobody".into(),
+            )),
+            (ForecastSource::CurrentPose, None) => current_pose(obs, k).map_err(failed),
+            (ForecastSource::ZeroVelocity, None) => {
+                baseline(&ZeroVelocity, obs, k, self.lag).map_err(failed)
+            }
+            (ForecastSource::ConstantVelocity, None) => {
+                baseline(&ConstantVelocity, obs, k, self.lag).map_err(failed)
+            }
+            (ForecastSource::Truth, None) => {
+                HumanForecast::from_motion(obs, &truth(k)).map_err(failed)
+            }
+            (ForecastSource::DeterministicModel | ForecastSource::BayesianModel, None) => Err(
+                NoForecast::Failed("the learned model made no prediction".into()),
+            ),
         };
-        Ok(PersonOutcome {
-            obstacles: forecast,
-            person,
-            prediction_ms: ms,
-        })
+        (forecast, person)
     }
 
-    /// Runs the learned model (and the selector, for the gated rule).
+    /// Runs the learned model on everyone at once (person `i` with the
+    /// seed [`crate::scenario::scene::person_seed`]`(seed, i)`), and the
+    /// selector on each prediction for the gated rule.
     fn predict(
         &self,
-        obs: &Motion,
+        observed: &[Motion],
         seed: u64,
-    ) -> Result<(Prediction, Option<Selection>), ForecastError> {
+    ) -> Result<Vec<(Prediction, Option<Selection>)>, ForecastError> {
         let Some(model) = &self.model else {
             return Err(ForecastError::NoModel(self.condition));
         };
@@ -506,25 +496,32 @@ impl Forecaster {
             ForecastSource::DeterministicModel => 1,
             _ => self.samples,
         };
-        let request = PredictRequest {
-            frames: self.frames + self.lag,
-            samples,
-            seed,
-        };
-        let prediction = model.predict(obs, &request)?;
-        // The UMD and OMS judge the frames from now on, the horizon they
-        // were calibrated over.
-        let selection = match (self.recipe.obstacles, &self.selector) {
-            (ObstacleRule::GatedOmsSample, Some(selector)) => {
-                let from_now = match self.lag {
-                    0 => selector.select(&prediction),
-                    lag => selector.select(&prediction.advance(lag)),
+        let requests: Vec<PredictRequest> = (0..observed.len())
+            .map(|i| PredictRequest {
+                frames: self.frames + self.lag,
+                samples,
+                seed: crate::scenario::scene::person_seed(seed, i),
+            })
+            .collect();
+        let predictions = model.predict_many(observed, &requests)?;
+        predictions
+            .into_iter()
+            .map(|prediction| {
+                // The UMD and OMS judge the frames from now on, the horizon
+                // they were calibrated over.
+                let selection = match (self.recipe.obstacles, &self.selector) {
+                    (ObstacleRule::GatedOmsSample, Some(selector)) => {
+                        let from_now = match self.lag {
+                            0 => selector.select(&prediction),
+                            lag => selector.select(&prediction.advance(lag)),
+                        };
+                        Some(from_now.ok_or(ForecastError::NoSigma)?)
+                    }
+                    _ => None,
                 };
-                Some(from_now.ok_or(ForecastError::NoSigma)?)
-            }
-            _ => None,
-        };
-        Ok((prediction, selection))
+                Ok((prediction, selection))
+            })
+            .collect()
     }
 
     /// A learned prediction as obstacles, by the recipe's rule (over all of

@@ -109,7 +109,9 @@ pub fn run_episode(
             }
             e.command(&q)?;
         }
-        e.world.step().or_run_error(Source::World, &e.spec.name)?;
+        e.world
+            .step()
+            .or_run_error(Source::World, &e.spec.label())?;
         e.monitor.observe(&e.world);
         e.record_tick()?;
     }
@@ -150,7 +152,8 @@ impl<'a> EpisodeLoop<'a> {
         options: &EpisodeOptions,
     ) -> Result<Self, RunError> {
         let spec = episode.scenario.as_ref();
-        let name = spec.name.as_str();
+        let label = spec.label();
+        let name = label.as_str();
         let run: RunCondition = episode
             .condition
             .parse()
@@ -276,7 +279,7 @@ impl<'a> EpisodeLoop<'a> {
                 |i, frames| true_future(world.human_replay(i), now, frames),
                 seed,
             )
-            .or_run_error(Source::Model, &self.spec.name)?;
+            .or_run_error(Source::Model, &self.spec.label())?;
         let outcome = self.planner.plan(&state, &goal, &forecast.input);
         self.tally.replan(ReplanTally {
             prediction_ms: forecast.prediction_ms,
@@ -330,7 +333,7 @@ impl<'a> EpisodeLoop<'a> {
             fallback: outcome.fallback_reason.as_deref(),
         };
         rec.record_replan(&self.world, &record)
-            .or_run_error(Source::Recording, &self.spec.name)
+            .or_run_error(Source::Recording, &self.spec.label())
     }
 
     /// The motor command of this control tick, from the current plan (the
@@ -355,12 +358,12 @@ impl<'a> EpisodeLoop<'a> {
             if let Some(rec) = self.recorder.as_mut() {
                 let after = shield.has_taken_over();
                 rec.record_shield(&self.world, after, after != before)
-                    .or_run_error(Source::Recording, &self.spec.name)?;
+                    .or_run_error(Source::Recording, &self.spec.label())?;
             }
         }
         self.world
             .set_command(&cmd.q, &cmd.qd)
-            .or_run_error(Source::World, &self.spec.name)?;
+            .or_run_error(Source::World, &self.spec.label())?;
         let tip = self.world.fk().links[self.arm.model.tip()]
             .translation
             .vector;
@@ -373,7 +376,7 @@ impl<'a> EpisodeLoop<'a> {
         match self.recorder.as_mut() {
             Some(r) => r
                 .record(&self.world, &self.monitor)
-                .or_run_error(Source::Recording, &self.spec.name),
+                .or_run_error(Source::Recording, &self.spec.label()),
             None => Ok(()),
         }
     }
@@ -382,7 +385,7 @@ impl<'a> EpisodeLoop<'a> {
     fn finish(self) -> Result<EpisodeMetrics, RunError> {
         if let Some(r) = self.recorder {
             r.finish()
-                .or_run_error(Source::Recording, &self.spec.name)?;
+                .or_run_error(Source::Recording, &self.spec.label())?;
         }
         let t = &self.spec.timing;
         let mut metrics = self.tally.finish(EpisodeEnd {
@@ -423,7 +426,7 @@ fn planner_config(spec: &ScenarioSpec, lambda: f64) -> Result<PlannerConfig, Run
             Duration::try_from_secs_f64(ms / 1000.0).map_err(|e| {
                 RunError::new(
                     Source::Planner,
-                    &spec.name,
+                    &spec.label(),
                     format!("planner.budget_ms = {ms}: {e}"),
                 )
             })
@@ -448,7 +451,7 @@ fn forecaster(
     ctx: &RunContext,
 ) -> Result<(Forecaster, Vec<String>), RunError> {
     let mut warnings = Vec::new();
-    let model_error = |problem: String| RunError::new(Source::Model, &spec.name, problem);
+    let model_error = |problem: String| RunError::new(Source::Model, &spec.label(), problem);
     let recipe = condition.recipe();
     let path = match recipe.source {
         ForecastSource::DeterministicModel => Some(spec.predictor.seq2seq_path()),

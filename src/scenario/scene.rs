@@ -45,8 +45,8 @@ fn load_options(spec: &ScenarioSpec) -> LoadOptions {
 
 /// Loads the scenario's arm (`robot.*`) and solves its task goals.
 pub fn load_arm(spec: &ScenarioSpec) -> Result<Arm, RunError> {
-    let model =
-        load_urdf(&spec.robot.urdf, &load_options(spec)).or_run_error(Source::Robot, &spec.name)?;
+    let model = load_urdf(&spec.robot.urdf, &load_options(spec))
+        .or_run_error(Source::Robot, &spec.label())?;
     let base = pose_iso(spec.robot.base, spec.robot.base_yaw_deg);
     let kinematics = Kinematics::new(&model, base);
     let goals = task_goals(spec, &model, &kinematics)?;
@@ -66,7 +66,7 @@ fn task_goals(
     model: &RobotModel,
     kin: &Kinematics,
 ) -> Result<Vec<Vec<f64>>, RunError> {
-    let task_error = |problem: String| RunError::new(Source::Task, &spec.name, problem);
+    let task_error = |problem: String| RunError::new(Source::Task, &spec.label(), problem);
     let n = model.dof();
     let limits = model.dof_limits();
     let mut seed = model.neutral();
@@ -124,7 +124,7 @@ pub fn load_environment(
     spec.environment
         .iter()
         .map(|o| {
-            let m = load_urdf(&o.urdf, &options).or_run_error(Source::Robot, &spec.name)?;
+            let m = load_urdf(&o.urdf, &options).or_run_error(Source::Robot, &spec.label())?;
             Ok((m, pose_iso([o.position[0], o.position[1], 0.0], o.yaw_deg)))
         })
         .collect()
@@ -137,7 +137,7 @@ pub fn human_motion(
     h: &HumanSpec,
     data: Option<&Path>,
 ) -> Result<Motion, RunError> {
-    let human_error = |problem: String| RunError::new(Source::Human, &spec.name, problem);
+    let human_error = |problem: String| RunError::new(Source::Human, &spec.label(), problem);
     let full = source_motion(h, data).map_err(human_error)?;
     let first = (h.start_s * FPS).round() as usize;
     let last = match h.duration_s {
@@ -266,7 +266,7 @@ pub fn load_people(
                 rate: p.rate,
             };
             let replay =
-                HumanReplay::new(&motion, placement).or_run_error(Source::Human, &spec.name)?;
+                HumanReplay::new(&motion, placement).or_run_error(Source::Human, &spec.label())?;
             Ok((replay, encounter))
         })
         .collect::<Result<Vec<_>, RunError>>()?;
@@ -295,7 +295,7 @@ fn refuse_overlaps(
             if depth < 0.0 {
                 return Err(RunError::new(
                     Source::Human,
-                    &spec.name,
+                    &spec.label(),
                     format!(
                         "humans[{i}] and humans[{j}] are inside each other at the start (their bodies overlap by {:.3} m): \
                          move one (placement.position) or start it later (placement.time_offset_s)",
@@ -327,5 +327,5 @@ pub fn build_world(
         ..Default::default()
     };
     World::new(&arm.model, &arm.goals[0], people, environment, config)
-        .or_run_error(Source::World, &spec.name)
+        .or_run_error(Source::World, &spec.label())
 }

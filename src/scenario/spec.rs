@@ -35,6 +35,10 @@ pub struct ScenarioSpec {
     /// What the scenario is for.
     #[serde(default)]
     pub description: String,
+    /// The file it was read from (set by [`ScenarioSpec::parse`]; not part
+    /// of the scenario), so that errors found while running name it.
+    #[serde(skip)]
+    pub file: Option<PathBuf>,
     /// Seeds: one episode per seed and condition.
     pub seeds: Vec<u64>,
     /// Conditions to compare, from [`condition_names`].
@@ -627,9 +631,19 @@ impl ScenarioSpec {
 
     /// Parses and validates scenario text; `file` names it in errors.
     pub fn parse(file: &Path, text: &str) -> Result<Self, ScenarioError> {
-        let spec: ScenarioSpec =
+        let mut spec: ScenarioSpec =
             toml::from_str(text).map_err(|e| toml_error::parse_error(file, text, &e))?;
         spec.validate(file)?;
+        spec.file = Some(file.to_owned());
         Ok(spec)
+    }
+
+    /// How errors name the scenario: its name and, when known, its file
+    /// (`demo (scenarios/demo.toml)`).
+    pub fn label(&self) -> String {
+        match &self.file {
+            Some(f) => format!("{} ({})", self.name, f.display()),
+            None => self.name.clone(),
+        }
     }
 }

@@ -14,6 +14,7 @@ mod layers;
 mod number_sweep;
 mod plan;
 mod plots;
+mod predict_batch;
 mod predict_fmp;
 mod predict_model_file;
 mod predict_onnx;

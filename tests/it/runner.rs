@@ -515,6 +515,13 @@ fn two_people_are_observed_predicted_and_measured_each() {
         record_every: 10,
     };
     let m = episode(&spec, Condition::BnnOms, 1, &options);
+    // Results carry the scenario's name; its file only goes into errors.
+    assert_eq!(m.scenario, "demo");
+    assert!(
+        spec.label().contains("scenarios/demo.toml"),
+        "{}",
+        spec.label()
+    );
     assert_eq!(m.people.len(), 2, "{m:?}");
     assert_eq!(m.encounters.len(), 2);
     // The episode's clearance is the smaller of the two people's.
@@ -577,7 +584,8 @@ fn too_many_people_or_people_inside_each_other_are_refused() {
     let twin = demo_with_people(dir.path(), 1.0, first);
     let err = setup_error(&twin, Condition::None).to_string();
     assert!(
-        err.contains("humans[0] and humans[2] are inside each other"),
-        "{err}"
+        err.contains("humans[0] and humans[2] are inside each other")
+            && err.contains("short-demo.toml"),
+        "the error names the people and the file: {err}"
     );
 }

@@ -21,11 +21,14 @@ use crate::predict::oms::OmsConfig;
 /// Result of `safehri bench predict`.
 #[derive(Clone, Debug, Serialize)]
 pub struct PredictBench {
-    /// People predicted per replan (one prediction each, in turn, as the
-    /// runner does).
+    /// People predicted per replan (in one batched pass, as the runner
+    /// does).
     pub people: usize,
-    /// Median wall time of predicting every person once, ms.
+    /// Median wall time of predicting every person once, batched, ms.
     pub median_ms: f64,
+    /// Median wall time of predicting them one after another instead (the
+    /// same predictions), ms, measured in the same rounds.
+    pub sequential_median_ms: f64,
     /// 95th percentile, ms.
     pub p95_ms: f64,
     /// Median of the batched forward pass alone, ms.
@@ -108,9 +111,10 @@ pub fn test_observation(frames: usize) -> Motion {
 
 /// Times `iters` rounds of predictions of `samples` samples (after 3
 /// warm-up runs) for each count of `people`: a round predicts that many
-/// people one after another (each its own observation and seed, as the
-/// runner does). The counts alternate within every iteration, so that the
-/// machine's load falls on all of them alike.
+/// people in one batched pass (each its own observation and seed, as the
+/// runner does), and once more one after another. The counts and the two
+/// ways alternate within every iteration, so that the machine's load falls
+/// on all of them alike.
 pub fn bench_predict(
     predictor: &LearnedPredictor,
     samples: usize,
@@ -137,31 +141,42 @@ pub fn bench_predict(
         seed: 7,
     };
     for _ in 0..3 {
-        predictor.predict_timed(&observations[0], &req)?;
+        predictor.predict_many_timed(&observations[..most], &vec![req; most])?;
     }
     let mut total = vec![Vec::with_capacity(iters); people.len()];
+    let mut sequential = vec![Vec::with_capacity(iters); people.len()];
     let mut fwd = vec![Vec::with_capacity(iters); people.len()];
     for i in 0..iters.max(1) {
         for (c, &n) in people.iter().enumerate() {
-            let t = Instant::now();
-            let mut forward_ms = 0.0;
-            for (p, obs) in observations[..n].iter().enumerate() {
-                let req = PredictRequest {
+            let requests: Vec<PredictRequest> = (0..n)
+                .map(|p| PredictRequest {
                     seed: i as u64 * 16 + p as u64,
                     ..req
-                };
-                forward_ms += predictor.predict_timed(obs, &req)?.1.forward_ms;
-            }
+                })
+                .collect();
+            let t = Instant::now();
+            let (_, timing) = predictor.predict_many_timed(&observations[..n], &requests)?;
             total[c].push(t.elapsed().as_secs_f64() * 1e3);
-            fwd[c].push(forward_ms);
+            fwd[c].push(timing.forward_ms);
+            let t = Instant::now();
+            for (obs, r) in observations[..n].iter().zip(&requests) {
+                predictor.predict_timed(obs, r)?;
+            }
+            sequential[c].push(t.elapsed().as_secs_f64() * 1e3);
         }
     }
     Ok(people
         .iter()
-        .zip(total.iter_mut().zip(fwd.iter_mut()))
-        .map(|(&n, (total, fwd))| PredictBench {
+        .zip(
+            total
+                .iter_mut()
+                .zip(fwd.iter_mut())
+                .zip(sequential.iter_mut()),
+        )
+        .map(|(&n, ((total, fwd), sequential))| PredictBench {
             people: n,
             median_ms: percentile(&mut total.clone(), 0.5),
+            sequential_median_ms: percentile(sequential, 0.5),
             p95_ms: percentile(total, 0.95),
             forward_median_ms: percentile(fwd, 0.5),
             samples,

@@ -13,7 +13,7 @@ use nalgebra::Vector3;
 use super::Net;
 use super::config::{COORDS, JOINTS, ModelKind};
 use super::data::observation_to_local;
-use super::masks::McMasks;
+use super::masks::{McMasks, sample_seed};
 use super::model::NormTensors;
 use super::native::NativeNet;
 use super::training::Backend;
@@ -219,13 +219,26 @@ impl LearnedPredictor {
         samples: usize,
         seed: u64,
     ) -> Result<(Vec<f32>, Vec<f32>), PredictError> {
+        let seeds: Vec<u64> = (0..samples as u64).map(|i| sample_seed(seed, i)).collect();
+        self.forward_groups(&[(local, samples)], frames, &seeds)
+    }
+
+    /// The raw forward pass of several observations in one batch: group
+    /// `(observation, rows)` fills that many consecutive rows, row `r` with
+    /// the MC-dropout masks of the stream seeded `row_seeds[r]`.
+    fn forward_groups(
+        &self,
+        groups: &[(&[f32], usize)],
+        frames: usize,
+        row_seeds: &[u64],
+    ) -> Result<(Vec<f32>, Vec<f32>), PredictError> {
         match &self.network {
-            Network::Onnx(n) => n.forward(local, &n.draw_masks(seed, samples), samples, frames),
+            Network::Onnx(n) => n.forward_groups(groups, &n.draw_masks_of_rows(row_seeds), frames),
             Network::Burn { native, .. } => {
-                let masks = McMasks::for_prediction(&self.meta.net, seed, samples);
+                let masks = McMasks::draw(&self.meta.net, row_seeds);
                 Ok(match native {
-                    Some(native) => native.forward(local, &masks, frames),
-                    None => self.forward_burn(local, frames, &masks),
+                    Some(native) => native.forward(groups, &masks, frames),
+                    None => self.burn_forward_groups(groups, frames, &masks),
                 })
             }
         }
@@ -242,6 +255,15 @@ impl LearnedPredictor {
         frames: usize,
         masks: &McMasks,
     ) -> (Vec<f32>, Vec<f32>) {
+        self.burn_forward_groups(&[(local, masks.batch)], frames, masks)
+    }
+
+    fn burn_forward_groups(
+        &self,
+        groups: &[(&[f32], usize)],
+        frames: usize,
+        masks: &McMasks,
+    ) -> (Vec<f32>, Vec<f32>) {
         let Network::Burn {
             net, device, norm, ..
         } = &self.network
@@ -249,10 +271,12 @@ impl LearnedPredictor {
             panic!("forward_burn on an ONNX predictor");
         };
         let samples = masks.batch;
-        let o = local.len() / COORDS;
-        let mut rows = Vec::with_capacity(local.len() * samples);
-        for _ in 0..samples {
-            rows.extend_from_slice(local);
+        let o = groups[0].0.len() / COORDS;
+        let mut rows = Vec::with_capacity(o * COORDS * samples);
+        for &(local, n) in groups {
+            for _ in 0..n {
+                rows.extend_from_slice(local);
+            }
         }
         let obs = Tensor::<3>::from_data(TensorData::new(rows, [samples, o, COORDS]), device);
         let masks = masks.to_tensors(&self.meta.net, device);
@@ -271,81 +295,127 @@ impl LearnedPredictor {
         observed: &Motion,
         request: &PredictRequest,
     ) -> Result<(Prediction, PredictTiming), PredictError> {
+        let (mut all, timing) = self.predict_many_timed(
+            std::slice::from_ref(observed),
+            std::slice::from_ref(request),
+        )?;
+        Ok((all.pop().expect("one prediction per observation"), timing))
+    }
+
+    /// Predicts several observations (people) in one batched forward pass,
+    /// `observed[i]` with `requests[i]`, with the timings of the whole
+    /// batch. Every request must ask for the same number of frames. Each
+    /// prediction equals the one [`LearnedPredictor::predict_timed`] gives
+    /// alone to float rounding (its samples keep their masks).
+    pub fn predict_many_timed(
+        &self,
+        observed: &[Motion],
+        requests: &[PredictRequest],
+    ) -> Result<(Vec<Prediction>, PredictTiming), PredictError> {
         let bad = |problem: String| PredictError::BadInput {
             predictor: self.name.clone(),
             problem,
         };
-        if observed.joints() != JOINTS {
+        if observed.len() != requests.len() {
             return Err(bad(format!(
-                "predicts the 17-joint set; got {} joints",
-                observed.joints()
+                "{} observations with {} requests",
+                observed.len(),
+                requests.len()
             )));
+        }
+        let Some(first) = requests.first() else {
+            return Ok((Vec::new(), PredictTiming::default()));
+        };
+        let f = first.frames;
+        if requests.iter().any(|r| r.frames != f) {
+            return Err(bad(
+                "a batch of predictions must ask for the same number of frames".into(),
+            ));
         }
         let o = self.meta.net.observed;
-        if observed.frames() < o {
-            return Err(bad(format!(
-                "needs {o} observed frames, got {}",
-                observed.frames()
-            )));
+        for obs in observed {
+            if obs.joints() != JOINTS {
+                return Err(bad(format!(
+                    "predicts the 17-joint set; got {} joints",
+                    obs.joints()
+                )));
+            }
+            if obs.frames() < o {
+                return Err(bad(format!(
+                    "needs {o} observed frames, got {}",
+                    obs.frames()
+                )));
+            }
         }
-        if request.frames == 0 || request.samples == 0 {
+        if f == 0 || requests.iter().any(|r| r.samples == 0) {
             return Err(bad("asked for zero frames or zero samples".into()));
         }
         let t0 = Instant::now();
-        let observed = observed.slice(observed.frames() - o..observed.frames());
-        let (local, anchor) = observation_to_local(&observed, self.meta.net.yaw_align);
-        let samples = if self.is_stochastic() {
-            request.samples
-        } else {
-            1
-        };
+        let windows: Vec<_> = observed
+            .iter()
+            .map(|obs| {
+                let window = obs.slice(obs.frames() - o..obs.frames());
+                observation_to_local(&window, self.meta.net.yaw_align)
+            })
+            .collect();
+        let stochastic = self.is_stochastic();
+        let rows: Vec<usize> = requests
+            .iter()
+            .map(|r| if stochastic { r.samples } else { 1 })
+            .collect();
+        let groups: Vec<(&[f32], usize)> = windows
+            .iter()
+            .zip(&rows)
+            .map(|((local, _), &n)| (&local[..], n))
+            .collect();
+        let row_seeds: Vec<u64> = requests
+            .iter()
+            .zip(&rows)
+            .flat_map(|(r, &n)| (0..n as u64).map(move |i| sample_seed(r.seed, i)))
+            .collect();
         let t1 = Instant::now();
-        let (mean, sigma) = self.forward_local(&local, request.frames, samples, request.seed)?;
+        let (mean, sigma) = self.forward_groups(&groups, f, &row_seeds)?;
         let t2 = Instant::now();
-        let f = request.frames;
-        let to_motion = |s: usize| {
-            let v = &mean[s * f * COORDS..(s + 1) * f * COORDS];
-            Motion::new(
-                JOINTS,
-                v.chunks(3)
-                    .map(|c| anchor.to_world(&Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64)))
-                    .collect(),
-            )
-        };
-        let samples_out: Vec<Motion> = (0..samples).map(to_motion).collect();
         let sigma_factor = self
             .meta
             .sigma_calibration
             .as_ref()
             .map_or(1.0, |c| c.scale);
-        let sigma_out = (!sigma.is_empty()).then(|| {
-            (0..samples)
+        let to_vec = |c: &[f32]| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64);
+        let mut predictions = Vec::with_capacity(observed.len());
+        let mut first_row = 0;
+        for ((_, anchor), &n) in windows.iter().zip(&rows) {
+            let row = |v: &'_ [f32], s: usize| -> Vec<f32> {
+                v[(first_row + s) * f * COORDS..(first_row + s + 1) * f * COORDS].to_vec()
+            };
+            let samples: Vec<Motion> = (0..n)
                 .map(|s| {
-                    sigma[s * f * COORDS..(s + 1) * f * COORDS]
-                        .chunks(3)
-                        .map(|c| {
-                            anchor.sigma_to_world(&Vector3::new(
-                                c[0] as f64,
-                                c[1] as f64,
-                                c[2] as f64,
-                            )) * sigma_factor
-                        })
-                        .collect()
+                    let v = row(&mean, s);
+                    Motion::new(
+                        JOINTS,
+                        v.chunks(3).map(|c| anchor.to_world(&to_vec(c))).collect(),
+                    )
                 })
-                .collect()
-        });
+                .collect();
+            let sigma = (!sigma.is_empty()).then(|| {
+                (0..n)
+                    .map(|s| {
+                        row(&sigma, s)
+                            .chunks(3)
+                            .map(|c| anchor.sigma_to_world(&to_vec(c)) * sigma_factor)
+                            .collect()
+                    })
+                    .collect()
+            });
+            predictions.push(Prediction { samples, sigma });
+            first_row += n;
+        }
         let timing = PredictTiming {
             prepare_ms: (t1 - t0).as_secs_f64() * 1e3,
             forward_ms: (t2 - t1).as_secs_f64() * 1e3,
             finish_ms: t2.elapsed().as_secs_f64() * 1e3,
         };
-        Ok((
-            Prediction {
-                samples: samples_out,
-                sigma: sigma_out,
-            },
-            timing,
-        ))
+        Ok((predictions, timing))
     }
 }
 
@@ -368,5 +438,13 @@ impl Predictor for LearnedPredictor {
         request: &PredictRequest,
     ) -> Result<Prediction, PredictError> {
         self.predict_timed(observed, request).map(|(p, _)| p)
+    }
+
+    fn predict_many(
+        &self,
+        observed: &[Motion],
+        requests: &[PredictRequest],
+    ) -> Result<Vec<Prediction>, PredictError> {
+        self.predict_many_timed(observed, requests).map(|(p, _)| p)
     }
 }

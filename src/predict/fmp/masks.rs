@@ -106,6 +106,21 @@ impl McMasks {
         Self::draw(config, &seeds)
     }
 
+    /// The masks of rows `rows` alone (a part of the batch).
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> McMasks {
+        let (w, h) = (self.input_width, self.hidden);
+        McMasks {
+            batch: rows.len(),
+            input_width: w,
+            hidden: h,
+            enc_in: self.enc_in[rows.start * w..rows.end * w].to_vec(),
+            dec_in: self.dec_in[rows.start * w..rows.end * w].to_vec(),
+            enc_h: self.enc_h[rows.start * h..rows.end * h].to_vec(),
+            dec_h: self.dec_h[rows.start * h..rows.end * h].to_vec(),
+            out: self.out[rows.start * h..rows.end * h].to_vec(),
+        }
+    }
+
     /// The masks as tensors on `device`; `None` for a mask whose dropout
     /// probability is zero (Seq2Seq, or p = 0), so no work is spent on it.
     pub fn to_tensors(&self, config: &NetConfig, device: &Device) -> MaskTensors {

@@ -242,22 +242,79 @@ impl NativeNet {
         }
     }
 
-    /// Predicts `frames` frames for `masks.batch` rows of one observation
-    /// `obs` (`[T, 51]`, working frame): means and σ `[rows, frames, 51]`
-    /// (σ empty for Seq2Seq).
-    pub fn forward(&self, obs: &[f32], masks: &McMasks, frames: usize) -> (Vec<f32>, Vec<f32>) {
+    /// Predicts `frames` frames for `masks.batch` rows: each group
+    /// `(observation, rows)` of `groups` (observation `[T, 51]`, working
+    /// frame; every group the same `T`) fills that many consecutive rows, so
+    /// several people go through one batched pass. Means and σ
+    /// `[rows, frames, 51]` (σ empty for Seq2Seq).
+    ///
+    /// # Panics
+    /// If the groups' rows do not add up to `masks.batch` or their windows
+    /// differ in length (a caller bug).
+    pub fn forward(
+        &self,
+        groups: &[(&[f32], usize)],
+        masks: &McMasks,
+        frames: usize,
+    ) -> (Vec<f32>, Vec<f32>) {
+        assert_eq!(
+            groups.iter().map(|g| g.1).sum::<usize>(),
+            masks.batch,
+            "rows and masks disagree"
+        );
         match self.kind {
-            ModelKind::Fmp => self.forward_fmp(obs, masks, frames),
-            ModelKind::Seq2Seq => self.forward_s2s(obs, masks.batch, frames),
+            ModelKind::Fmp => {
+                if groups.len() < 2 {
+                    return self.forward_fmp(groups, masks, frames);
+                }
+                // Several people: one pass per person, the people spread over
+                // the threads (the coarse grain where forking pays: a pass is
+                // tens of milliseconds). One pass over everyone's rows was
+                // measured slower on one thread (4 people: 4.26 against 3.98
+                // times one person's; its buffers outgrow the cache) and
+                // leaves the second core idle (its products are below the
+                // parallel threshold).
+                use rayon::prelude::*;
+                let mut starts = Vec::with_capacity(groups.len());
+                let mut row = 0;
+                for g in groups {
+                    starts.push(row);
+                    row += g.1;
+                }
+                let person = |(&(obs, n), &start): (&(&[f32], usize), &usize)| {
+                    self.forward_fmp(&[(obs, n)], &masks.rows(start..start + n), frames)
+                };
+                // On one thread, in the calling thread: handing the passes to
+                // rayon's single worker was measured 10-15% slower.
+                let outputs: Vec<(Vec<f32>, Vec<f32>)> = if rayon::current_num_threads() < 2 {
+                    groups.iter().zip(&starts).map(person).collect()
+                } else {
+                    groups.par_iter().zip(&starts).map(person).collect()
+                };
+                let (mut mean, mut sigma) = (Vec::new(), Vec::new());
+                for (m, s) in outputs {
+                    mean.extend(m);
+                    sigma.extend(s);
+                }
+                (mean, sigma)
+            }
+            ModelKind::Seq2Seq => {
+                let mut mean = Vec::with_capacity(masks.batch * frames * COORDS);
+                for &(obs, rows) in groups {
+                    let one = self.forward_s2s(obs, frames);
+                    for _ in 0..rows {
+                        mean.extend_from_slice(&one);
+                    }
+                }
+                (mean, Vec::new())
+            }
         }
     }
 
-    fn forward_fmp(&self, obs: &[f32], masks: &McMasks, frames: usize) -> (Vec<f32>, Vec<f32>) {
+    /// The normalised dynamics (position, velocity, acceleration) of frames
+    /// 2..T of one observation, `[T - 2, 153]`.
+    fn dynamics(&self, obs: &[f32]) -> Vec<f32> {
         let t = obs.len() / COORDS;
-        let m = masks.batch;
-        let hs = self.hidden;
-        let dec = self.decoder.as_ref().expect("the FMP has a decoder");
-        // Dynamics of frames 2..T, normalised (shared by every row).
         let mut feats = vec![0.0f32; (t - 2) * DYNAMICS];
         for s in 0..t - 2 {
             let f = s + 2;
@@ -272,15 +329,39 @@ impl NativeNet {
             }
         }
         self.normalize(&mut feats);
+        feats
+    }
+
+    fn forward_fmp(
+        &self,
+        groups: &[(&[f32], usize)],
+        masks: &McMasks,
+        frames: usize,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let t = groups[0].0.len() / COORDS;
+        assert!(
+            groups.iter().all(|g| g.0.len() == t * COORDS),
+            "windows differ in length"
+        );
+        let m = masks.batch;
+        let hs = self.hidden;
+        let dec = self.decoder.as_ref().expect("the FMP has a decoder");
+        // Row r's observation and dynamics (computed once per group).
+        let feats: Vec<Vec<f32>> = groups.iter().map(|g| self.dynamics(g.0)).collect();
+        let group_of: Vec<usize> = groups
+            .iter()
+            .enumerate()
+            .flat_map(|(g, &(_, rows))| std::iter::repeat_n(g, rows))
+            .collect();
         let steps = t - 2;
         let enc_steps = steps - 1;
         // Encoder input projection of every row and step at once: rows are
         // step-major inside a sample ([sample][step][153]).
         let mut x_all = Vec::with_capacity(m * enc_steps * DYNAMICS);
-        for r in 0..m {
+        for (r, &g) in group_of.iter().enumerate() {
             let mask = &masks.enc_in[r * DYNAMICS..(r + 1) * DYNAMICS];
             for s in 0..enc_steps {
-                let f = &feats[s * DYNAMICS..(s + 1) * DYNAMICS];
+                let f = &feats[g][s * DYNAMICS..(s + 1) * DYNAMICS];
                 if self.use_in_masks {
                     x_all.extend(f.iter().zip(mask).map(|(a, b)| a * b));
                 } else {
@@ -302,16 +383,15 @@ impl NativeNet {
             self.encoder.step(&gi, &mut h, enc_h, m, &mut hm, &mut gh);
         }
         // Decoder.
-        let last = &obs[(t - 1) * COORDS..t * COORDS];
-        let mut x_prev: Vec<f32> = (0..m).flat_map(|_| last.iter().copied()).collect();
-        let mut v_prev: Vec<f32> = (0..m)
-            .flat_map(|_| {
-                (0..COORDS).map(|k| obs[(t - 1) * COORDS + k] - obs[(t - 2) * COORDS + k])
-            })
-            .collect();
-        let first = &feats[(steps - 1) * DYNAMICS..steps * DYNAMICS];
+        let mut x_prev: Vec<f32> = Vec::with_capacity(m * COORDS);
+        let mut v_prev: Vec<f32> = Vec::with_capacity(m * COORDS);
         let mut input: Vec<f32> = Vec::with_capacity(m * DYNAMICS);
-        for r in 0..m {
+        for (r, &g) in group_of.iter().enumerate() {
+            let obs = groups[g].0;
+            x_prev.extend_from_slice(&obs[(t - 1) * COORDS..t * COORDS]);
+            v_prev
+                .extend((0..COORDS).map(|k| obs[(t - 1) * COORDS + k] - obs[(t - 2) * COORDS + k]));
+            let first = &feats[g][(steps - 1) * DYNAMICS..steps * DYNAMICS];
             if self.use_in_masks {
                 input.extend(
                     first
@@ -370,12 +450,13 @@ impl NativeNet {
         (mean, sigma)
     }
 
-    fn forward_s2s(&self, obs: &[f32], m: usize, frames: usize) -> (Vec<f32>, Vec<f32>) {
+    /// Seq2Seq has no masks: every row of an observation is the same, so
+    /// one row is computed (`[frames, 51]`).
+    fn forward_s2s(&self, obs: &[f32], frames: usize) -> Vec<f32> {
         let t = obs.len() / COORDS;
         let hs = self.hidden;
         let mut x = obs.to_vec();
         self.normalize(&mut x);
-        // Every row is the same observation without masks: compute one row.
         let mut gi_all = vec![0.0f32; (t - 1) * 3 * hs];
         self.encoder
             .ih
@@ -408,7 +489,6 @@ impl NativeNet {
             input.copy_from_slice(&x_prev);
             self.normalize(&mut input);
         }
-        let mean = (0..m).flat_map(|_| one.iter().copied()).collect();
-        (mean, Vec::new())
+        one
     }
 }

@@ -178,14 +178,22 @@ impl OnnxNet {
     /// row `i` from its own stream [`sample_seed`]`(seed, i)`, the masks in
     /// declaration order (so a sample's masks do not depend on the row count).
     pub fn draw_masks(&self, seed: u64, rows: usize) -> Vec<Vec<f32>> {
+        let seeds: Vec<u64> = (0..rows as u64).map(|i| sample_seed(seed, i)).collect();
+        self.draw_masks_of_rows(&seeds)
+    }
+
+    /// Draws the mask inputs of one row per entry of `row_seeds`, row `r`
+    /// from the stream seeded `row_seeds[r]` (several people's samples in one
+    /// batch keep the masks they would have alone).
+    pub fn draw_masks_of_rows(&self, row_seeds: &[u64]) -> Vec<Vec<f32>> {
         let mut out: Vec<Vec<f32>> = self
             .contract
             .masks
             .iter()
-            .map(|m| Vec::with_capacity(rows * m.width))
+            .map(|m| Vec::with_capacity(row_seeds.len() * m.width))
             .collect();
-        for i in 0..rows as u64 {
-            let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(seed, i));
+        for &s in row_seeds {
+            let mut rng = ChaCha8Rng::seed_from_u64(s);
             for (m, buf) in self.contract.masks.iter().zip(&mut out) {
                 bernoulli(&mut rng, m.p, m.width, buf);
             }
@@ -203,6 +211,23 @@ impl OnnxNet {
         rows: usize,
         frames: usize,
     ) -> Result<(Vec<f32>, Vec<f32>), PredictError> {
+        self.forward_groups(&[(local, rows)], masks, frames)
+    }
+
+    /// Runs several observations at once: group `(observation, rows)` fills
+    /// that many consecutive rows of the `observed` input (masks as for
+    /// [`OnnxNet::forward`], one row each).
+    pub fn forward_groups(
+        &self,
+        groups: &[(&[f32], usize)],
+        masks: &[Vec<f32>],
+        frames: usize,
+    ) -> Result<(Vec<f32>, Vec<f32>), PredictError> {
+        let rows: usize = groups.iter().map(|g| g.1).sum();
+        let row_obs: Vec<&[f32]> = groups
+            .iter()
+            .flat_map(|&(obs, n)| std::iter::repeat_n(obs, n))
+            .collect();
         let c = &self.contract;
         let name = self.path.display().to_string();
         let bad = |problem: String| PredictError::BadInput {
@@ -215,7 +240,7 @@ impl OnnxNet {
                 c.predicted, c.predicted
             )));
         }
-        if local.len() != c.observed * COORDS {
+        if let Some(local) = row_obs.iter().find(|l| l.len() != c.observed * COORDS) {
             return Err(bad(format!(
                 "needs {} observed frames, got {}",
                 c.observed,
@@ -239,22 +264,23 @@ impl OnnxNet {
             .map_err(|e| PredictError::Model(e.to_string()))?;
         let mut mean = Vec::with_capacity(rows * frames * COORDS);
         let mut sigma = Vec::with_capacity(if c.sigma { rows * frames * COORDS } else { 0 });
+        let run_err = |e: TractError| PredictError::Model(format!("{name}: tract: {e:#}"));
+        let input_names: Vec<String> = plan
+            .model()
+            .input_outlets()
+            .map_err(run_err)?
+            .iter()
+            .map(|o| plan.model().node(o.node).name.clone())
+            .collect();
         let mut start = 0;
         while start < rows {
             let take = per_run.min(rows - start);
-            let mut obs = Vec::with_capacity(per_run * local.len());
-            for _ in 0..per_run {
-                obs.extend_from_slice(local);
+            // Rows past the request (a fixed-N file) repeat the last one.
+            let mut obs = Vec::with_capacity(per_run * c.observed * COORDS);
+            for r in 0..per_run {
+                obs.extend_from_slice(row_obs[start + r.min(take - 1)]);
             }
             let mut inputs: TVec<TValue> = TVec::new();
-            let run_err = |e: TractError| PredictError::Model(format!("{name}: tract: {e:#}"));
-            let input_names: Vec<String> = plan
-                .model()
-                .input_outlets()
-                .map_err(run_err)?
-                .iter()
-                .map(|o| plan.model().node(o.node).name.clone())
-                .collect();
             for input in &input_names {
                 let t = if input == OBSERVED {
                     Tensor::from_shape(&[per_run, c.observed, JOINTS, 3], &obs)
