@@ -244,9 +244,9 @@ impl NativeNet {
 
     /// Predicts `frames` frames for `masks.batch` rows: each group
     /// `(observation, rows)` of `groups` (observation `[T, 51]`, working
-    /// frame; every group the same `T`) fills that many consecutive rows, so
-    /// several people go through one batched pass. Means and σ
-    /// `[rows, frames, 51]` (σ empty for Seq2Seq).
+    /// frame; every group the same `T`) fills that many consecutive rows: a
+    /// group per person, each person's rows computed as they would be alone.
+    /// Means and σ `[rows, frames, 51]` (σ empty for Seq2Seq).
     ///
     /// # Panics
     /// If the groups' rows do not add up to `masks.batch` or their windows
