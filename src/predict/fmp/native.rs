@@ -249,8 +249,7 @@ impl NativeNet {
     /// Means and σ `[rows, frames, 51]` (σ empty for Seq2Seq).
     ///
     /// # Panics
-    /// If the groups' rows do not add up to `masks.batch` or their windows
-    /// differ in length (a caller bug).
+    /// If the groups' rows do not add up to `masks.batch` (a caller bug).
     pub fn forward(
         &self,
         groups: &[(&[f32], usize)],
@@ -264,8 +263,8 @@ impl NativeNet {
         );
         match self.kind {
             ModelKind::Fmp => {
-                if groups.len() < 2 {
-                    return self.forward_fmp(groups, masks, frames);
+                if let [(obs, _)] = groups {
+                    return self.forward_fmp(obs, masks, frames);
                 }
                 // Several people: one pass per person, the people spread over
                 // the threads (the coarse grain where forking pays: a pass is
@@ -282,7 +281,7 @@ impl NativeNet {
                     row += g.1;
                 }
                 let person = |(&(obs, n), &start): (&(&[f32], usize), &usize)| {
-                    self.forward_fmp(&[(obs, n)], &masks.rows(start..start + n), frames)
+                    self.forward_fmp(obs, &masks.rows(start..start + n), frames)
                 };
                 // On one thread, in the calling thread: handing the passes to
                 // rayon's single worker was measured 10-15% slower.
@@ -332,36 +331,23 @@ impl NativeNet {
         feats
     }
 
-    fn forward_fmp(
-        &self,
-        groups: &[(&[f32], usize)],
-        masks: &McMasks,
-        frames: usize,
-    ) -> (Vec<f32>, Vec<f32>) {
-        let t = groups[0].0.len() / COORDS;
-        assert!(
-            groups.iter().all(|g| g.0.len() == t * COORDS),
-            "windows differ in length"
-        );
+    /// The FMP for `masks.batch` rows of one observation `obs` (`[T, 51]`).
+    fn forward_fmp(&self, obs: &[f32], masks: &McMasks, frames: usize) -> (Vec<f32>, Vec<f32>) {
+        let t = obs.len() / COORDS;
         let m = masks.batch;
         let hs = self.hidden;
         let dec = self.decoder.as_ref().expect("the FMP has a decoder");
-        // Row r's observation and dynamics (computed once per group).
-        let feats: Vec<Vec<f32>> = groups.iter().map(|g| self.dynamics(g.0)).collect();
-        let group_of: Vec<usize> = groups
-            .iter()
-            .enumerate()
-            .flat_map(|(g, &(_, rows))| std::iter::repeat_n(g, rows))
-            .collect();
+        // Dynamics of frames 2..T, shared by every row.
+        let feats = self.dynamics(obs);
         let steps = t - 2;
         let enc_steps = steps - 1;
         // Encoder input projection of every row and step at once: rows are
         // step-major inside a sample ([sample][step][153]).
         let mut x_all = Vec::with_capacity(m * enc_steps * DYNAMICS);
-        for (r, &g) in group_of.iter().enumerate() {
+        for r in 0..m {
             let mask = &masks.enc_in[r * DYNAMICS..(r + 1) * DYNAMICS];
             for s in 0..enc_steps {
-                let f = &feats[g][s * DYNAMICS..(s + 1) * DYNAMICS];
+                let f = &feats[s * DYNAMICS..(s + 1) * DYNAMICS];
                 if self.use_in_masks {
                     x_all.extend(f.iter().zip(mask).map(|(a, b)| a * b));
                 } else {
@@ -386,12 +372,11 @@ impl NativeNet {
         let mut x_prev: Vec<f32> = Vec::with_capacity(m * COORDS);
         let mut v_prev: Vec<f32> = Vec::with_capacity(m * COORDS);
         let mut input: Vec<f32> = Vec::with_capacity(m * DYNAMICS);
-        for (r, &g) in group_of.iter().enumerate() {
-            let obs = groups[g].0;
+        let first = &feats[(steps - 1) * DYNAMICS..steps * DYNAMICS];
+        for r in 0..m {
             x_prev.extend_from_slice(&obs[(t - 1) * COORDS..t * COORDS]);
             v_prev
                 .extend((0..COORDS).map(|k| obs[(t - 1) * COORDS + k] - obs[(t - 2) * COORDS + k]));
-            let first = &feats[g][(steps - 1) * DYNAMICS..steps * DYNAMICS];
             if self.use_in_masks {
                 input.extend(
                     first
