@@ -141,6 +141,9 @@ pub struct BenchTrainArgs {
     /// flex or ndarray.
     #[arg(long, default_value = "flex")]
     pub backend: safehri::predict::fmp::training::Backend,
+    /// The gradients' code: auto, native or burn (as `safehri train`).
+    #[arg(long, default_value = "auto")]
+    pub engine: safehri::predict::fmp::training::TrainEngine,
     /// Write the figures as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -230,17 +233,19 @@ fn bench_train(args: BenchTrainArgs) -> Result<()> {
         batch,
         steps,
         backend,
+        engine,
         json,
     } = args;
 
-    let b = safehri::predict::fmp::bench::bench_train(model, hidden, batch, steps, backend)
+    let b = safehri::predict::fmp::bench::bench_train(model, hidden, batch, steps, backend, engine)
         .map_err(anyhow::Error::msg)?;
     println!(
-        "{} hidden {} batch {} on {}: {:.1} windows/s (median step {:.1} ms over {} steps, {} threads)",
+        "{} hidden {} batch {} on {} ({} engine): {:.1} windows/s (median step {:.1} ms over {} steps, {} threads)",
         b.model,
         b.hidden,
         b.batch,
         b.backend,
+        b.engine,
         b.windows_per_s,
         b.step_median_ms,
         b.steps,

@@ -87,6 +87,11 @@ pub struct TrainArgs {
     /// flex or ndarray (cuda, wgpu with the cargo features of the same names).
     #[arg(long, default_value = "flex")]
     pub backend: safehri::predict::fmp::training::Backend,
+    /// The gradients' code: native (the FMP's hand-written backward pass, on
+    /// the CPU), burn (autodiff: every network and backend), or auto
+    /// (native where it applies).
+    #[arg(long, default_value = "auto")]
+    pub engine: safehri::predict::fmp::training::TrainEngine,
     /// Noise augmentation: observe each training window with Gaussian
     /// position noise of a level drawn from [0, this] m, then the filter
     /// (`--augment-filter`), as the runner observes a person (0 = clean).
@@ -178,6 +183,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
     cfg.checkpoint_every = args.checkpoint_every;
     cfg.resume = args.resume;
     cfg.backend = args.backend;
+    cfg.engine = args.engine;
     if !(args.augment_noise_m.is_finite() && args.augment_noise_m >= 0.0) {
         bail!(
             "--augment-noise-m must be finite and >= 0, got {}",

@@ -57,6 +57,10 @@ pub struct TrainingInfo {
     pub minutes: f64,
     /// Backend trained on.
     pub backend: String,
+    /// The code that computed the gradients (`native` or `burn`; absent in
+    /// older files: burn).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub engine: Option<String>,
     /// Git commit of the code that trained it.
     pub commit: String,
     /// The step whose weights were kept (best validation).

@@ -11,6 +11,7 @@ mod experiment;
 mod h36m_data;
 mod h36m_malformed;
 mod layers;
+mod native_training;
 mod number_sweep;
 mod plan;
 mod plots;

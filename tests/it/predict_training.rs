@@ -8,7 +8,7 @@ use safehri::predict::fmp::Net;
 use safehri::predict::fmp::config::{ModelKind, NetConfig};
 use safehri::predict::fmp::data::{batch, load_sequences, norm_stats, windows};
 use safehri::predict::fmp::masks::McMasks;
-use safehri::predict::fmp::training::{TrainConfig, optimizer, train, train_step};
+use safehri::predict::fmp::training::{TrainConfig, TrainEngine, optimizer, train, train_step};
 use safehri::predict::model_file;
 
 fn tiny(kind: ModelKind, out: std::path::PathBuf) -> TrainConfig {
@@ -31,7 +31,11 @@ fn tiny(kind: ModelKind, out: std::path::PathBuf) -> TrainConfig {
 
 #[test]
 fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
-    for kind in [ModelKind::Fmp, ModelKind::Seq2Seq] {
+    for (kind, engine) in [
+        (ModelKind::Fmp, TrainEngine::Native),
+        (ModelKind::Fmp, TrainEngine::Burn),
+        (ModelKind::Seq2Seq, TrainEngine::Burn),
+    ] {
         let mut c = tiny(kind, std::env::temp_dir());
         c.net.p_input = 0.0;
         c.net.p_hidden = 0.0;
@@ -47,7 +51,7 @@ fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
         let mut losses = Vec::new();
         for _ in 0..25 {
             let (n, l) = train_step(
-                net, &mut optim, &b, &masks, &norm, &c.net, 5e-3, 0.0, &device,
+                net, &mut optim, &b, &masks, &norm, &c.net, 5e-3, 0.0, &device, engine,
             );
             net = n;
             losses.push(l);
@@ -55,7 +59,7 @@ fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
         let (first, last) = (losses[0], *losses.last().unwrap());
         assert!(
             last < first - 0.1 * first.abs().max(1e-3),
-            "{kind}: loss {first} → {last}: {losses:?}"
+            "{kind} ({engine}): loss {first} → {last}: {losses:?}"
         );
     }
 }

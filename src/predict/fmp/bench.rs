@@ -12,7 +12,7 @@ use super::data::Batch;
 use super::inference::LearnedPredictor;
 use super::masks::McMasks;
 use super::model::NormStats;
-use super::training::{Backend, TrainConfig, optimizer, train_step};
+use super::training::{Backend, TrainConfig, TrainEngine, optimizer, train_step};
 use crate::motion::Motion;
 use crate::predict::PredictRequest;
 use crate::predict::model_file::{self, ModelMeta};
@@ -207,6 +207,8 @@ pub struct TrainBench {
     pub model: String,
     /// Backend.
     pub backend: String,
+    /// The gradients' code (native or burn).
+    pub engine: String,
     /// Timed steps (after one warm-up step).
     pub steps: usize,
     /// Rayon threads.
@@ -220,7 +222,9 @@ pub fn bench_train(
     batch: usize,
     steps: usize,
     backend: Backend,
+    engine: TrainEngine,
 ) -> Result<TrainBench, String> {
+    let engine = engine.resolve(kind, backend)?;
     let net_cfg = NetConfig::new(kind, hidden);
     let device = backend.device()?.autodiff();
     let mut cfg = TrainConfig::new(net_cfg.clone(), std::env::temp_dir());
@@ -243,7 +247,7 @@ pub fn bench_train(
         let masks = McMasks::for_prediction(&net_cfg, s as u64, batch);
         let t = Instant::now();
         let (n, _) = train_step(
-            net, &mut optim, &b, &masks, &norm, &net_cfg, 1e-4, 0.0, &device,
+            net, &mut optim, &b, &masks, &norm, &net_cfg, 1e-4, 0.0, &device, engine,
         );
         net = n;
         if s > 0 {
@@ -259,6 +263,7 @@ pub fn bench_train(
         hidden,
         model: kind.to_string(),
         backend: backend.to_string(),
+        engine: engine.to_string(),
         steps: times.len(),
         threads: rayon::current_num_threads(),
     })

@@ -16,6 +16,8 @@ pub struct Anchor {
     pub origin: Vector3<f64>,
     /// Rotation about Z from the working frame to the world, radians.
     pub yaw: f64,
+    /// `(sin yaw, cos yaw)`, computed once: a prediction maps ~10⁵ points.
+    sin_cos: (f64, f64),
 }
 
 /// Index of the right and left hip in the 17-joint set.
@@ -34,26 +36,30 @@ impl Anchor {
         } else {
             0.0
         };
-        Anchor { origin, yaw }
+        Anchor {
+            origin,
+            yaw,
+            sin_cos: yaw.sin_cos(),
+        }
     }
 
     /// World point → working frame.
     pub fn to_local(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let q = p - self.origin;
-        let (s, c) = self.yaw.sin_cos();
+        let (s, c) = self.sin_cos;
         Vector3::new(c * q.x + s * q.y, -s * q.x + c * q.y, q.z)
     }
 
     /// Working frame point → world.
     pub fn to_world(&self, q: &Vector3<f64>) -> Vector3<f64> {
-        let (s, c) = self.yaw.sin_cos();
+        let (s, c) = self.sin_cos;
         Vector3::new(c * q.x - s * q.y, s * q.x + c * q.y, q.z) + self.origin
     }
 
     /// Per-coordinate σ of the working frame → world: the marginal standard
     /// deviations of the rotated diagonal Gaussian.
     pub fn sigma_to_world(&self, s: &Vector3<f64>) -> Vector3<f64> {
-        let (sn, c) = self.yaw.sin_cos();
+        let (sn, c) = self.sin_cos;
         Vector3::new(
             ((c * s.x).powi(2) + (sn * s.y).powi(2)).sqrt(),
             ((sn * s.x).powi(2) + (c * s.y).powi(2)).sqrt(),

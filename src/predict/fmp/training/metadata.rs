@@ -53,6 +53,11 @@ pub(super) fn initial_meta(
             windows_per_s: 0.0,
             minutes: 0.0,
             backend: config.backend.to_string(),
+            engine: config
+                .engine
+                .resolve(config.net.kind, config.backend)
+                .ok()
+                .map(|e| e.to_string()),
             commit: commit(),
             best_step: 0,
             augmentation: config.augmentation,

@@ -35,7 +35,7 @@ use run::{Progress, StepLoop, Tally};
 
 pub use augment::NoiseAugmentation;
 pub use backend::Backend;
-pub use step::{batch_tensors, optimizer, step_draw, train_step};
+pub use step::{TrainEngine, batch_tensors, optimizer, step_draw, train_step};
 pub use validation::validate;
 
 /// Everything `safehri train` needs.
@@ -81,6 +81,8 @@ pub struct TrainConfig {
     pub resume: bool,
     /// Backend.
     pub backend: Backend,
+    /// The code that computes the gradients.
+    pub engine: TrainEngine,
     /// Show a progress bar (when stderr is a terminal) and log lines.
     pub progress: bool,
     /// Observe training and validation windows through a noisy, filtered
@@ -121,6 +123,7 @@ impl TrainConfig {
             out,
             resume: false,
             backend: Backend::Flex,
+            engine: TrainEngine::Auto,
             progress: true,
             augmentation: None,
             init: None,
@@ -202,6 +205,10 @@ pub fn train(source: &dyn MotionSource, config: &TrainConfig) -> Result<TrainRep
         progress: &progress,
         started: Instant::now(),
         seconds_before: state.seconds,
+        engine: config
+            .engine
+            .resolve(config.net.kind, config.backend)
+            .map_err(TrainError::Config)?,
     };
     let mut tally = Tally::new();
     let net = steps.run(net, &mut optim, &mut state, &mut meta, &mut tally)?;
@@ -240,6 +247,10 @@ fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
     if let Some(a) = &config.augmentation {
         a.validate().map_err(TrainError::Config)?;
     }
+    config
+        .engine
+        .resolve(config.net.kind, config.backend)
+        .map_err(TrainError::Config)?;
     if config.init.is_some() && config.resume {
         return Err(TrainError::Config(
             "init and resume exclude each other: a resumed run continues its own checkpoint".into(),

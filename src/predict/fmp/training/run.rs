@@ -11,7 +11,7 @@ use burn::prelude::*;
 use super::checkpoint::{CheckpointState, save_checkpoint};
 use super::inputs::TrainingData;
 use super::metadata::finish_meta;
-use super::step::{step_draw, train_step};
+use super::step::{TrainEngine, step_draw, train_step};
 use super::validation::validate;
 use super::{TrainConfig, TrainError};
 use crate::predict::fmp::Net;
@@ -115,6 +115,8 @@ pub(super) struct StepLoop<'a> {
     pub(super) started: Instant,
     /// Seconds trained before a resume.
     pub(super) seconds_before: f64,
+    /// The gradients' engine (resolved).
+    pub(super) engine: TrainEngine,
 }
 
 impl StepLoop<'_> {
@@ -197,6 +199,7 @@ impl StepLoop<'_> {
             config.lr,
             config.beta_nll,
             self.device,
+            self.engine,
         );
         if !value.is_finite() {
             return Err(TrainError::Diverged {

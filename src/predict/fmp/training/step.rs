@@ -9,12 +9,72 @@ use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::Backend;
 use super::TrainConfig;
+use crate::predict::fmp::config::ModelKind;
 use crate::predict::fmp::config::{COORDS, NetConfig};
 use crate::predict::fmp::data::Batch;
 use crate::predict::fmp::masks::{McMasks, sample_seed};
 use crate::predict::fmp::model::NormStats;
+use crate::predict::fmp::native::NativeNet;
+use crate::predict::fmp::native::train::TrainBatch;
 use crate::predict::fmp::{Net, loss};
+
+/// Which code computes a training step's gradients.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainEngine {
+    /// The native pass for the FMP on a CPU backend, burn otherwise.
+    Auto,
+    /// The hand-written forward and backward pass
+    /// ([`crate::predict::fmp::native::train`]): the FMP on a CPU backend.
+    Native,
+    /// burn's autodiff (the reference; every network and backend).
+    Burn,
+}
+
+impl std::str::FromStr for TrainEngine {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "auto" => Ok(TrainEngine::Auto),
+            "native" => Ok(TrainEngine::Native),
+            "burn" => Ok(TrainEngine::Burn),
+            other => Err(format!(
+                "unknown training engine '{other}': expected auto, native or burn"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for TrainEngine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            TrainEngine::Auto => "auto",
+            TrainEngine::Native => "native",
+            TrainEngine::Burn => "burn",
+        })
+    }
+}
+
+impl TrainEngine {
+    /// The engine that trains `kind` on `backend`: `Auto` resolved, and an
+    /// error for a native request it cannot serve.
+    pub fn resolve(self, kind: ModelKind, backend: Backend) -> Result<TrainEngine, String> {
+        let cpu = matches!(backend, Backend::Flex | Backend::Ndarray);
+        match self {
+            TrainEngine::Auto if kind == ModelKind::Fmp && cpu => Ok(TrainEngine::Native),
+            TrainEngine::Auto => Ok(TrainEngine::Burn),
+            TrainEngine::Native if kind != ModelKind::Fmp => Err(format!(
+                "the native training engine has the FMP's gradients only, not {kind}'s: use --engine burn"
+            )),
+            TrainEngine::Native if !cpu => Err(format!(
+                "the native training engine runs on the CPU, not on backend {backend}: use --engine burn"
+            )),
+            other => Ok(other),
+        }
+    }
+}
 
 /// Builds tensors for a batch: observed `[B, O, 51]` and future `[B, P, 51]`.
 pub fn batch_tensors(b: &Batch, config: &NetConfig, device: &Device) -> (Tensor<3>, Tensor<3>) {
@@ -29,7 +89,8 @@ pub fn batch_tensors(b: &Batch, config: &NetConfig, device: &Device) -> (Tensor<
     (obs, fut)
 }
 
-/// One optimiser step on `net`; returns the updated network and the loss.
+/// One optimiser step on `net` with gradients from `engine` (resolved: see
+/// [`TrainEngine::resolve`]); returns the updated network and the loss.
 #[allow(clippy::too_many_arguments)]
 pub fn train_step(
     net: Net,
@@ -41,7 +102,15 @@ pub fn train_step(
     lr: f64,
     beta_nll: f64,
     device: &Device,
+    engine: TrainEngine,
 ) -> (Net, f64) {
+    if engine == TrainEngine::Native {
+        if let Net::Fmp(n) = &net {
+            let (g, value) = native_gradients(&net, n, b, masks, norm, config, beta_nll, device);
+            let Net::Fmp(n) = net else { unreachable!() };
+            return (Net::Fmp(optim.step(lr, n, g)), value);
+        }
+    }
     let (obs, fut) = batch_tensors(b, config, device);
     let mt = masks.to_tensors(config, device);
     let nt = norm.to_tensors(config.input_features(), device);
@@ -60,6 +129,54 @@ pub fn train_step(
         }
     };
     (net, value)
+}
+
+/// The native pass's gradients of an FMP step, as burn's optimiser takes
+/// them (on the device without autodiff), and the loss.
+#[allow(clippy::too_many_arguments)]
+fn native_gradients(
+    net: &Net,
+    n: &crate::predict::fmp::model::FmpNet,
+    b: &Batch,
+    masks: &McMasks,
+    norm: &NormStats,
+    config: &NetConfig,
+    beta_nll: f64,
+    device: &Device,
+) -> (GradientsParams, f64) {
+    let native = NativeNet::from_net(net, norm, config);
+    let g = native.fmp_gradients(
+        TrainBatch {
+            rows: b.size,
+            observed: &b.observed,
+            future: &b.future,
+            masks,
+        },
+        beta_nll,
+    );
+    let inner = device.clone().inner();
+    let mut params = GradientsParams::new();
+    let layers = [
+        &n.encoder.ih,
+        &n.encoder.hh,
+        &n.decoder.ih,
+        &n.decoder.hh,
+        &n.head,
+    ];
+    for (layer, grad) in layers.into_iter().zip(g.layers) {
+        let [d_in, d_out] = layer.weight.val().dims();
+        params.register(
+            layer.weight.id,
+            Tensor::<2>::from_data(TensorData::new(grad.w, [d_in, d_out]), &inner),
+        );
+        if let Some(bias) = &layer.bias {
+            params.register(
+                bias.id,
+                Tensor::<1>::from_data(TensorData::new(grad.b, [d_out]), &inner),
+            );
+        }
+    }
+    (params, g.loss)
 }
 
 /// The optimiser of a config.
