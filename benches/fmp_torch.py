@@ -10,6 +10,10 @@ a mask on the head's input), drawn once per sample and reused at every step.
 
     python3 benches/fmp_torch.py --hidden 96 --samples 64 --json results/bench/torch-predict-h96.json
     python3 benches/fmp_torch.py --hidden 96 --train --json results/bench/torch-train-h96.json
+    python3 benches/fmp_torch.py --sgemm 1536 --threads 2   # the machine's SGEMM rate
+
+`safehri bench predict --peer benches/fmp_torch.py` and `safehri bench train
+--peer ...` run this script round after round beside their own timing.
 
 Install: pip install torch (PyPI). Threads: --threads (default: all cores).
 
@@ -330,6 +334,7 @@ def main():
     ap.add_argument("--export-onnx", metavar="PATH", help="write the FMP in safehri's ONNX predictor contract and stop")
     ap.add_argument("--frames", type=int, default=50, help="frames the exported model predicts")
     ap.add_argument("--fixture", metavar="DIR", help="write the ONNX test fixtures (and their PyTorch outputs) and stop")
+    ap.add_argument("--sgemm", type=int, default=0, metavar="N", help="time torch.mm on N x N float32 matrices and stop")
     a = ap.parse_args()
     if a.fixture:
         write_fixtures(a.fixture)
@@ -345,6 +350,18 @@ def main():
         return
     if a.threads:
         torch.set_num_threads(a.threads)
+    if a.sgemm:
+        x, y = torch.rand(a.sgemm, a.sgemm), torch.rand(a.sgemm, a.sgemm)
+        times = []
+        for i in range(6):
+            t0 = time.perf_counter()
+            torch.mm(x, y)
+            if i > 0:
+                times.append(time.perf_counter() - t0)
+        res = {"sgemm_gflops": 2 * a.sgemm**3 / statistics.median(times) / 1e9, "n": a.sgemm,
+               "threads": torch.get_num_threads(), "torch": torch.__version__}
+        print(json.dumps(res))
+        return
     torch.manual_seed(0)
     net = load_safehri(a.weights)[0] if a.weights else Fmp(a.hidden)
     if a.train:

@@ -93,6 +93,74 @@ pub struct BenchWorldArgs {
     json: Option<PathBuf>,
 }
 
+/// The PyTorch peer of `bench predict` and `bench train`.
+#[derive(Args)]
+pub struct PeerArgs {
+    /// Run the PyTorch twin (`benches/fmp_torch.py`) beside safehri, round
+    /// after round, and report both and their ratio (needs torch).
+    #[arg(long)]
+    pub peer: Option<PathBuf>,
+    /// The Python interpreter of the peer.
+    #[arg(long, default_value = "python3")]
+    pub python: PathBuf,
+    /// Rounds of the comparison.
+    #[arg(long, default_value_t = 3)]
+    pub rounds: usize,
+    /// Thread counts of the comparison, alternating within each round
+    /// (both sides on the same count).
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+}
+
+impl PeerArgs {
+    /// The peer, checked, if one is asked for.
+    fn peer(&self) -> Result<Option<safehri::predict::fmp::peer::TorchPeer>> {
+        let Some(script) = &self.peer else {
+            return Ok(None);
+        };
+        if !script.is_file() {
+            bail!("--peer {}: no such script", script.display());
+        }
+        if self.threads.is_empty() || self.threads.contains(&0) {
+            bail!(
+                "--threads {:?}: each count must be at least 1",
+                self.threads
+            );
+        }
+        Ok(Some(safehri::predict::fmp::peer::TorchPeer {
+            python: self.python.clone(),
+            script: script.clone(),
+        }))
+    }
+}
+
+/// Prints a side-by-side comparison.
+fn print_comparison(c: &safehri::predict::fmp::peer::PeerComparison) {
+    println!("{} against {}: {}", c.benchmark, c.peer, c.measure);
+    for r in &c.rounds {
+        println!(
+            "  round {} ({} threads): safehri {:.2}, PyTorch {:.2}, ratio {:.2} ({:.1} GFLOP/s)",
+            r.round, r.threads, r.safehri, r.peer, r.ratio, r.safehri_gflops
+        );
+    }
+    for s in &c.summary {
+        println!(
+            "  {} threads, {} rounds: ratio {:.2}-{:.2}; {:.1}-{:.1} GFLOP/s = {:.0}-{:.0}% of the SGEMM rate {:.1} GFLOP/s (gemm {:.1}, PyTorch {:.1})",
+            s.threads,
+            s.rounds,
+            s.ratio_range[0],
+            s.ratio_range[1],
+            s.gflops_range[0],
+            s.gflops_range[1],
+            100.0 * s.sgemm_fraction_range[0],
+            100.0 * s.sgemm_fraction_range[1],
+            s.sgemm_gflops,
+            s.sgemm_gemm_gflops,
+            s.sgemm_torch_gflops
+        );
+    }
+}
+
 /// `safehri bench predict`.
 #[derive(Args)]
 pub struct BenchPredictArgs {
@@ -118,7 +186,11 @@ pub struct BenchPredictArgs {
     /// alternating within every iteration.
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub people: Vec<usize>,
-    /// Write the figures as JSON here (an array when several people counts run).
+    /// The PyTorch peer (one person).
+    #[command(flatten)]
+    pub peer: PeerArgs,
+    /// Write the figures as JSON here (an array when several people counts
+    /// run; the comparison with --peer).
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -144,7 +216,10 @@ pub struct BenchTrainArgs {
     /// The gradients' code: auto, native or burn (as `safehri train`).
     #[arg(long, default_value = "auto")]
     pub engine: safehri::predict::fmp::training::TrainEngine,
-    /// Write the figures as JSON here.
+    /// The PyTorch peer.
+    #[command(flatten)]
+    pub peer: PeerArgs,
+    /// Write the figures as JSON here (the comparison with --peer).
     #[arg(long)]
     pub json: Option<PathBuf>,
 }
@@ -159,6 +234,7 @@ fn bench_predict(args: BenchPredictArgs) -> Result<()> {
         backend,
         engine,
         people,
+        peer,
         json,
     } = args;
     if people.is_empty()
@@ -190,6 +266,36 @@ fn bench_predict(args: BenchPredictArgs) -> Result<()> {
         ),
     };
     let p = p.with_engine(engine);
+    if let Some(torch) = peer.peer()? {
+        if people != [1] {
+            bail!("--peer compares one person's prediction: leave --people out");
+        }
+        // The peer gets the same weights where there are any.
+        let weights = tempfile::NamedTempFile::new()?;
+        let weights = match &predictor {
+            Some(dir) if dir.is_dir() => {
+                super::export::export_weights(super::export::ExportWeightsArgs {
+                    model: dir.clone(),
+                    json: weights.path().to_path_buf(),
+                })?;
+                Some(weights)
+            }
+            _ => None,
+        };
+        let c = safehri::predict::fmp::bench::compare_predict(
+            &p,
+            &torch,
+            weights.as_ref().map(|w| w.path()),
+            samples,
+            iters,
+            peer.rounds,
+            &peer.threads,
+            &model,
+        )
+        .map_err(anyhow::Error::msg)?;
+        print_comparison(&c);
+        return save_json(json.as_deref(), &c);
+    }
     let runs = bench_predict(&p, samples, iters, model, &people)?;
     for b in &runs {
         println!(
@@ -234,8 +340,27 @@ fn bench_train(args: BenchTrainArgs) -> Result<()> {
         steps,
         backend,
         engine,
+        peer,
         json,
     } = args;
+    if let Some(torch) = peer.peer()? {
+        if model != safehri::predict::fmp::config::ModelKind::Fmp {
+            bail!("--peer: the PyTorch twin is the FMP's; leave --model out");
+        }
+        let c = safehri::predict::fmp::bench::compare_train(
+            &torch,
+            hidden,
+            batch,
+            steps,
+            peer.rounds,
+            &peer.threads,
+            backend,
+            engine,
+        )
+        .map_err(anyhow::Error::msg)?;
+        print_comparison(&c);
+        return save_json(json.as_deref(), &c);
+    }
 
     let b = safehri::predict::fmp::bench::bench_train(model, hidden, batch, steps, backend, engine)
         .map_err(anyhow::Error::msg)?;

@@ -2,6 +2,7 @@
 //! file directly in tests/ would be a binary linked against the whole
 //! stack). Modules are named after the capability they prove.
 
+mod bench_peer;
 mod common;
 mod conditions;
 mod contacts;

@@ -1,17 +1,19 @@
 //! Benchmarks of the learned predictors (`safehri bench predict`, `safehri
 //! bench train`): figures, never assertions.
 
+use std::path::Path;
 use std::time::Instant;
 
 use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::Net;
-use super::config::{COORDS, JOINTS, ModelKind, NetConfig};
+use super::config::{COORDS, DYNAMICS, JOINTS, ModelKind, NetConfig};
 use super::data::Batch;
 use super::inference::LearnedPredictor;
 use super::masks::McMasks;
 use super::model::NormStats;
+use super::peer::{PeerComparison, PeerRound, ThreadSummary, TorchPeer, range};
 use super::training::{Backend, TrainConfig, TrainEngine, optimizer, train_step};
 use crate::motion::Motion;
 use crate::predict::PredictRequest;
@@ -267,4 +269,235 @@ pub fn bench_train(
         steps: times.len(),
         threads: rayon::current_num_threads(),
     })
+}
+
+/// Floating-point operations of one FMP row (a sample of a prediction, or a
+/// training window) through the forward pass: twice the multiply-adds of
+/// its matrix products (the element-wise work is not counted).
+pub fn fmp_flop_per_row(cfg: &NetConfig) -> f64 {
+    let (h, d) = (cfg.hidden as f64, DYNAMICS as f64);
+    let g = 3.0 * h;
+    let enc_steps = cfg.observed.saturating_sub(3) as f64;
+    let frames = cfg.predicted as f64;
+    let step = d * g + h * g;
+    2.0 * (enc_steps * step + frames * (step + h * 2.0 * COORDS as f64))
+}
+
+/// `gemm`'s single-precision rate on `n × n` products on the current rayon
+/// threads, GFLOP/s: the median of 5 products after one warm-up.
+pub fn sgemm_gflops(n: usize) -> f64 {
+    let a: Vec<f32> = (0..n * n).map(|i| ((i % 13) as f32) * 0.01).collect();
+    let b: Vec<f32> = (0..n * n).map(|i| ((i % 7) as f32) * 0.02).collect();
+    let mut c = vec![0.0f32; n * n];
+    let threads = rayon::current_num_threads();
+    let par = if threads > 1 {
+        gemm::Parallelism::Rayon(threads)
+    } else {
+        gemm::Parallelism::None
+    };
+    let mut times = Vec::new();
+    for i in 0..6 {
+        let t = Instant::now();
+        // SAFETY: three n × n row-major matrices, `c` distinct from `a`, `b`.
+        unsafe {
+            gemm::gemm(
+                n,
+                n,
+                n,
+                c.as_mut_ptr(),
+                1,
+                n as isize,
+                false,
+                a.as_ptr(),
+                1,
+                n as isize,
+                b.as_ptr(),
+                1,
+                n as isize,
+                0.0f32,
+                1.0f32,
+                false,
+                false,
+                false,
+                par,
+            );
+        }
+        if i > 0 {
+            times.push(t.elapsed().as_secs_f64());
+        }
+    }
+    std::hint::black_box(&c);
+    2.0 * (n as f64).powi(3) / percentile(&mut times, 0.5) / 1e9
+}
+
+/// A rayon pool of `threads` threads.
+fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("a pool of {threads} threads: {e}"))
+}
+
+/// Side size of the SGEMM reference products.
+const SGEMM_N: usize = 1536;
+
+/// The SGEMM rates (the faster of `gemm` and the peer's) per thread count.
+fn sgemm_rates(peer: &TorchPeer, threads: &[usize]) -> Result<Vec<(f64, f64)>, String> {
+    threads
+        .iter()
+        .map(|&t| {
+            let ours = pool(t)?.install(|| sgemm_gflops(SGEMM_N));
+            let theirs = peer.sgemm_gflops(SGEMM_N, t).map_err(|e| e.to_string())?;
+            Ok((ours, theirs))
+        })
+        .collect()
+}
+
+/// Rounds of `measure` (safehri) and `peer_measure` alternating, each
+/// thread count in turn within a round, summarised.
+#[allow(clippy::too_many_arguments)]
+fn compare(
+    benchmark: &str,
+    measure: &str,
+    lower_is_better: bool,
+    flop_per_unit: f64,
+    peer: &TorchPeer,
+    threads: &[usize],
+    rounds: usize,
+    ours: impl Fn() -> Result<f64, String> + Sync,
+    mut theirs: impl FnMut(usize) -> Result<f64, String>,
+) -> Result<PeerComparison, String> {
+    let pools: Vec<rayon::ThreadPool> =
+        threads.iter().map(|&t| pool(t)).collect::<Result<_, _>>()?;
+    let sgemm = sgemm_rates(peer, threads)?;
+    let gflops = |v: f64| {
+        if lower_is_better {
+            flop_per_unit / (v / 1e3) / 1e9
+        } else {
+            flop_per_unit * v / 1e9
+        }
+    };
+    let mut all = Vec::new();
+    for round in 1..=rounds.max(1) {
+        for (&t, pool) in threads.iter().zip(&pools) {
+            let s = pool.install(&ours)?;
+            let p = theirs(t)?;
+            all.push(PeerRound {
+                round,
+                threads: t,
+                safehri: s,
+                peer: p,
+                ratio: s / p,
+                safehri_gflops: gflops(s),
+            });
+        }
+    }
+    let summary = threads
+        .iter()
+        .zip(&sgemm)
+        .map(|(&t, &(gemm_rate, torch_rate))| {
+            let mine: Vec<&PeerRound> = all.iter().filter(|r| r.threads == t).collect();
+            let best = gemm_rate.max(torch_rate);
+            ThreadSummary {
+                threads: t,
+                rounds: mine.len(),
+                ratio_range: range(mine.iter().map(|r| r.ratio)),
+                safehri_range: range(mine.iter().map(|r| r.safehri)),
+                peer_range: range(mine.iter().map(|r| r.peer)),
+                gflops_range: range(mine.iter().map(|r| r.safehri_gflops)),
+                sgemm_gflops: best,
+                sgemm_gemm_gflops: gemm_rate,
+                sgemm_torch_gflops: torch_rate,
+                sgemm_fraction_range: range(mine.iter().map(|r| r.safehri_gflops / best)),
+            }
+        })
+        .collect();
+    Ok(PeerComparison {
+        benchmark: benchmark.into(),
+        measure: measure.into(),
+        lower_is_better,
+        flop_per_unit,
+        rounds: all,
+        summary,
+        peer: format!("{} {}", peer.python.display(), peer.script.display()),
+    })
+}
+
+/// `bench predict` against the PyTorch peer: one person, `samples`
+/// samples, `iters` timed predictions a round, on each of `threads`.
+/// `weights` (a `safehri export-weights` file of the same model) gives the
+/// peer the same network.
+#[allow(clippy::too_many_arguments)]
+pub fn compare_predict(
+    predictor: &LearnedPredictor,
+    peer: &TorchPeer,
+    weights: Option<&Path>,
+    samples: usize,
+    iters: usize,
+    rounds: usize,
+    threads: &[usize],
+    model: &str,
+) -> Result<PeerComparison, String> {
+    let cfg = predictor.meta().net.clone();
+    if cfg.kind != ModelKind::Fmp {
+        return Err(format!(
+            "the PyTorch peer is the FMP's; this model is {}",
+            cfg.kind
+        ));
+    }
+    let flop = fmp_flop_per_row(&cfg) * samples as f64;
+    compare(
+        "predict",
+        &format!("median ms of an N = {samples} prediction (one person, {iters} timed a round)"),
+        true,
+        flop,
+        peer,
+        threads,
+        rounds,
+        || {
+            bench_predict(predictor, samples, iters, model.to_string(), &[1])
+                .map(|b| b[0].median_ms)
+                .map_err(|e| e.to_string())
+        },
+        |t| {
+            peer.predict_ms(cfg.hidden, samples, iters, t, weights)
+                .map_err(|e| e.to_string())
+        },
+    )
+}
+
+/// `bench train` against the PyTorch peer: windows per second of the FMP at
+/// `hidden` units, batch `batch`, `steps` timed steps a round, on each of
+/// `threads`, with safehri's `engine`.
+#[allow(clippy::too_many_arguments)]
+pub fn compare_train(
+    peer: &TorchPeer,
+    hidden: usize,
+    batch: usize,
+    steps: usize,
+    rounds: usize,
+    threads: &[usize],
+    backend: Backend,
+    engine: TrainEngine,
+) -> Result<PeerComparison, String> {
+    let cfg = NetConfig::new(ModelKind::Fmp, hidden);
+    // Forward, and the backward pass's two products per forward product.
+    let flop = 3.0 * fmp_flop_per_row(&cfg);
+    compare(
+        "train",
+        &format!("training windows per second (batch {batch}, {steps} timed steps a round)"),
+        false,
+        flop,
+        peer,
+        threads,
+        rounds,
+        || {
+            bench_train(ModelKind::Fmp, hidden, batch, steps, backend, engine)
+                .map(|b| b.windows_per_s)
+        },
+        |t| {
+            peer.train_windows_per_s(hidden, batch, steps, t)
+                .map_err(|e| e.to_string())
+        },
+    )
 }

@@ -12,6 +12,7 @@ pub mod inference;
 pub mod masks;
 pub mod model;
 pub mod native;
+pub mod peer;
 pub mod training;
 
 use std::path::Path;
