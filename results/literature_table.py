@@ -25,6 +25,9 @@ OURS = [
     ("FMP, 64-sample mean (models/fmp-local)", "fmp-local"),
     ("FMP + UMD (accepted windows)", "fmp-local-umd"),
     ("FMP + UMD + OMS", "fmp-local-umd-oms"),
+    ("FMP h192, 64-sample mean (models/fmp-local-h192)", "fmp-local-h192"),
+    ("FMP h192 + UMD (accepted windows)", "fmp-local-h192-umd"),
+    ("FMP h192 + UMD + OMS", "fmp-local-h192-umd-oms"),
 ]
 
 

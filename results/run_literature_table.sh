@@ -3,7 +3,7 @@
 # root-relative (local frame), at 80/160/320/400/560/1000 ms, for the
 # baselines and the local-frame models; then the table with ratios to S11's
 # own zero-velocity (results/literature_table.py). Needs Human3.6M and
-# models/*-local. The shipped networks predict the 17-joint set, so every row
+# models/*-local (and models/fmp-local-h192 where it is). The shipped networks predict the 17-joint set, so every row
 # is averaged over those 17 joints (eval refuses a 17-joint model the
 # literature's 32-joint averaging); the baselines' 32-joint figures go
 # beside them (results/literature/s11-*.json) to show what the joint set moves.
@@ -24,5 +24,11 @@ done
 "$B" eval --predictor models/fmp-local "${common[@]}" --json "$D/$s-fmp-local.json"
 "$B" eval --predictor models/fmp-local --umd "${common[@]}" --json "$D/$s-fmp-local-umd.json"
 "$B" eval --predictor models/fmp-local --umd --oms "${common[@]}" --json "$D/$s-fmp-local-umd-oms.json"
+# The larger model of item 4 (hidden 192, the same step budget).
+if [ -d models/fmp-local-h192 ]; then
+  "$B" eval --predictor models/fmp-local-h192 "${common[@]}" --json "$D/$s-fmp-local-h192.json"
+  "$B" eval --predictor models/fmp-local-h192 --umd "${common[@]}" --json "$D/$s-fmp-local-h192-umd.json"
+  "$B" eval --predictor models/fmp-local-h192 --umd --oms "${common[@]}" --json "$D/$s-fmp-local-h192-umd-oms.json"
+fi
 python3 results/literature_table.py "$D" "$s" > "$D/$s-table.md"
 cat "$D/$s-table.md"

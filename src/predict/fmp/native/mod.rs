@@ -177,10 +177,10 @@ impl NativeNet {
             ModelKind::Fmp => {
                 let threads = rayon::current_num_threads();
                 let chunks = fmp_chunks(groups, threads);
-                if let [(obs, rows)] = &chunks[..] {
-                    if rows.len() == masks.batch {
-                        return self.forward_fmp(obs, masks, frames);
-                    }
+                if let [(obs, rows)] = &chunks[..]
+                    && rows.len() == masks.batch
+                {
+                    return self.forward_fmp(obs, masks, frames);
                 }
                 let run = |(obs, rows): &(&[f32], std::ops::Range<usize>)| {
                     self.forward_fmp(obs, &masks.rows(rows.clone()), frames)

@@ -4,9 +4,10 @@
 //! (each predicted frame's position, velocity and acceleration are the next
 //! input) and the encoder.
 //!
-//! Why: burn's autodiff records ~40 operations per GRU step and the
-//! training step spent most of its time in that bookkeeping rather than in
-//! the products (`safehri bench train`). Here the weight gradients of every
+//! Why: with burn's autodiff the products took a fifth of a training step;
+//! copies and allocation of the per-step tensors, scalar libm
+//! nonlinearities and per-operation dispatch took the rest (perf, figures in
+//! results/PREDICTION.md). Here the weight gradients of every
 //! step are one large product per layer at the end, and the batch is cut in
 //! chunks of [`CHUNK_ROWS`] rows that run in parallel; the chunks are fixed
 //! and summed in order, so the gradients do not depend on the thread count.

@@ -52,7 +52,7 @@ impl Progress {
         let net_cfg = &config.net;
         if config.progress {
             eprintln!(
-                "training {} (hidden {}, {} parameters) on {} windows ({} sequences), validating on {} windows of {}; backend {}",
+                "training {} (hidden {}, {} parameters) on {} windows ({} sequences), validating on {} windows of {}; backend {}, {} gradients",
                 net_cfg.kind,
                 net_cfg.hidden,
                 net.num_params(),
@@ -60,7 +60,11 @@ impl Progress {
                 data.train_seqs.len(),
                 data.val_refs.len(),
                 config.val_subject,
-                config.backend
+                config.backend,
+                config
+                    .engine
+                    .resolve(net_cfg.kind, config.backend)
+                    .unwrap_or(config.engine)
             );
         }
     }

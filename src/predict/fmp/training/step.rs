@@ -104,12 +104,14 @@ pub fn train_step(
     device: &Device,
     engine: TrainEngine,
 ) -> (Net, f64) {
-    if engine == TrainEngine::Native {
-        if let Net::Fmp(n) = &net {
-            let (g, value) = native_gradients(&net, n, b, masks, norm, config, beta_nll, device);
-            let Net::Fmp(n) = net else { unreachable!() };
-            return (Net::Fmp(optim.step(lr, n, g)), value);
-        }
+    if engine == TrainEngine::Native
+        && let Net::Fmp(n) = &net
+    {
+        let (g, value) = native_gradients(&net, n, b, masks, norm, config, beta_nll, device);
+        let Net::Fmp(n) = net else {
+            unreachable!("an FMP, matched above")
+        };
+        return (Net::Fmp(optim.step(lr, n, g)), value);
     }
     let (obs, fut) = batch_tensors(b, config, device);
     let mt = masks.to_tensors(config, device);
