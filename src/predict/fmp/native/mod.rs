@@ -25,6 +25,23 @@ use linalg::{Dense, gru_gates};
 /// Fewest samples worth a chunk of their own on another thread.
 const MIN_CHUNK_ROWS: usize = 8;
 
+/// The decoder's running state of `m` rows, and what it has produced.
+#[derive(Clone, Debug)]
+struct Decoding {
+    /// Last positions `[m, 51]`.
+    x_prev: Vec<f32>,
+    /// Last velocities `[m, 51]`.
+    v_prev: Vec<f32>,
+    /// The next input `[m, 153]` (normalised, masked).
+    input: Vec<f32>,
+    /// Means `[m, frames, 51]`.
+    mean: Vec<f32>,
+    /// σ `[m, frames, 51]`.
+    sigma: Vec<f32>,
+    /// Frames decoded in all.
+    frames: usize,
+}
+
 /// A GRU cell in the layout of [`super::model::GruCell`].
 #[derive(Clone, Debug)]
 struct Cell {
@@ -317,24 +334,19 @@ impl NativeNet {
         }
     }
 
-    /// [`Self::integrate_row`] for the `m` rows of decoded frame `k`.
-    #[allow(clippy::too_many_arguments)]
+    /// [`Self::integrate_row`] for the rows of decoded frame `k`.
     #[inline(always)]
-    fn integrate_rows(
-        &self,
-        out: &[f32],
-        k: usize,
-        frames: usize,
-        x_prev: &mut [f32],
-        v_prev: &mut [f32],
-        mean: &mut [f32],
-        sigma: &mut [f32],
-        input: &mut [f32],
-        masks: &McMasks,
-    ) {
-        let m = x_prev.len() / COORDS;
-        for r in 0..m {
-            let base = (r * frames + k) * COORDS;
+    fn integrate_rows(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
+        let Decoding {
+            x_prev,
+            v_prev,
+            input,
+            mean,
+            sigma,
+            frames,
+        } = d;
+        for r in 0..x_prev.len() / COORDS {
+            let base = (r * *frames + k) * COORDS;
             let mask = self
                 .use_in_masks
                 .then(|| &masks.dec_in[r * DYNAMICS..(r + 1) * DYNAMICS]);
@@ -356,56 +368,33 @@ impl NativeNet {
     /// The CPU must support AVX2 (checked by the caller).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn integrate_rows_avx2(
-        &self,
-        out: &[f32],
-        k: usize,
-        frames: usize,
-        x_prev: &mut [f32],
-        v_prev: &mut [f32],
-        mean: &mut [f32],
-        sigma: &mut [f32],
-        input: &mut [f32],
-        masks: &McMasks,
-    ) {
-        self.integrate_rows(out, k, frames, x_prev, v_prev, mean, sigma, input, masks)
+    unsafe fn integrate_rows_avx2(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
+        self.integrate_rows(out, k, d, masks)
     }
 
+    /// Decoded frame `k` from the head's output `out` `[m, 102]`:
     /// [`Self::integrate_rows`] on the widest vectors the CPU has (the same
     /// results either way: no fused multiply-add).
-    #[allow(clippy::too_many_arguments)]
-    fn integrate(
-        &self,
-        out: &[f32],
-        k: usize,
-        frames: usize,
-        x_prev: &mut [f32],
-        v_prev: &mut [f32],
-        mean: &mut [f32],
-        sigma: &mut [f32],
-        input: &mut [f32],
-        masks: &McMasks,
-    ) {
+    fn integrate(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is present.
-            return unsafe {
-                self.integrate_rows_avx2(out, k, frames, x_prev, v_prev, mean, sigma, input, masks)
-            };
+            return unsafe { self.integrate_rows_avx2(out, k, d, masks) };
         }
-        self.integrate_rows(out, k, frames, x_prev, v_prev, mean, sigma, input, masks)
+        self.integrate_rows(out, k, d, masks)
     }
 
-    /// The decoder's starting state of `m` rows: last positions and
-    /// velocities of each row's observation (`obs(r)`, `[T, 51]`) and its
-    /// first input (the last normalised dynamics `last(r)`, masked).
+    /// The decoder's starting state of `m` rows for `frames` frames: last
+    /// positions and velocities of each row's observation (`obs(r)`, `[T,
+    /// 51]`) and its first input (the last normalised dynamics `last(r)`,
+    /// masked).
     fn decoder_start<'a>(
         &self,
         obs: impl Fn(usize) -> &'a [f32],
         last: impl Fn(usize) -> &'a [f32],
         masks: &McMasks,
-    ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        frames: usize,
+    ) -> Decoding {
         let m = masks.batch;
         let mut x_prev = Vec::with_capacity(m * COORDS);
         let mut v_prev = Vec::with_capacity(m * COORDS);
@@ -423,7 +412,14 @@ impl NativeNet {
                 input.extend_from_slice(first);
             }
         }
-        (x_prev, v_prev, input)
+        Decoding {
+            x_prev,
+            v_prev,
+            input,
+            mean: vec![0.0; m * frames * COORDS],
+            sigma: vec![0.0; m * frames * COORDS],
+            frames,
+        }
     }
 
     /// The FMP for `masks.batch` rows of one observation `obs` (`[T, 51]`).
@@ -448,15 +444,13 @@ impl NativeNet {
                 .step(gi, &mut h, enc_h, m, &mut hm, &mut gh, None);
         }
         let last = &feats[(steps - 1) * DYNAMICS..steps * DYNAMICS];
-        let (mut x_prev, mut v_prev, mut input) = self.decoder_start(|_| obs, |_| last, masks);
+        let mut d = self.decoder_start(|_| obs, |_| last, masks, frames);
         let dec_h = self.use_h_masks.then_some(&masks.dec_h[..]);
-        let mut mean = vec![0.0f32; m * frames * COORDS];
-        let mut sigma = vec![0.0f32; m * frames * COORDS];
         let mut out = vec![0.0f32; m * 2 * COORDS];
         let mut gi = vec![0.0f32; m * 3 * hs];
         let mut hmo = vec![0.0f32; m * hs];
         for k in 0..frames {
-            dec.ih.forward(&input, m, &mut gi);
+            dec.ih.forward(&d.input, m, &mut gi);
             dec.step(&gi, &mut h, dec_h, m, &mut hm, &mut gh, None);
             if self.use_h_masks {
                 for ((o, a), b) in hmo.iter_mut().zip(&h).zip(&masks.out) {
@@ -466,19 +460,9 @@ impl NativeNet {
                 hmo.copy_from_slice(&h);
             }
             self.head.forward(&hmo, m, &mut out);
-            self.integrate(
-                &out,
-                k,
-                frames,
-                &mut x_prev,
-                &mut v_prev,
-                &mut mean,
-                &mut sigma,
-                &mut input,
-                masks,
-            );
+            self.integrate(&out, k, &mut d, masks);
         }
-        (mean, sigma)
+        (d.mean, d.sigma)
     }
 
     /// Seq2Seq has no masks: every row of an observation is the same, so

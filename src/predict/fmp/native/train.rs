@@ -169,22 +169,21 @@ impl NativeNet {
             hm_in[s * m * hs..(s + 1) * m * hs].copy_from_slice(&hm);
             gh_all[s * m * g3..(s + 1) * m * g3].copy_from_slice(&gh);
         }
-        let (mut x_prev, mut v_prev, mut input) = self.decoder_start(
+        let mut d = self.decoder_start(
             obs,
             |r| &feats[r][(steps - 1) * DYNAMICS..steps * DYNAMICS],
             masks,
+            frames,
         );
         let dec_h = self.use_h_masks.then_some(&masks.dec_h[..]);
         let mut x_dec = vec![0.0f32; frames * m * DYNAMICS]; // each frame's input
         let mut head_in = vec![0.0f32; frames * m * hs];
         let mut head_out = vec![0.0f32; frames * m * 2 * COORDS];
-        let mut mean = vec![0.0f32; m * frames * COORDS];
-        let mut sigma = vec![0.0f32; m * frames * COORDS];
         let mut gi = vec![0.0f32; m * g3];
         for k in 0..frames {
             let s = enc_steps + k;
-            x_dec[k * m * DYNAMICS..(k + 1) * m * DYNAMICS].copy_from_slice(&input);
-            dec.ih.forward(&input, m, &mut gi);
+            x_dec[k * m * DYNAMICS..(k + 1) * m * DYNAMICS].copy_from_slice(&d.input);
+            dec.ih.forward(&d.input, m, &mut gi);
             h_in[s * m * hs..(s + 1) * m * hs].copy_from_slice(&h);
             dec.step(
                 &gi,
@@ -207,18 +206,9 @@ impl NativeNet {
             }
             let out = &mut head_out[k * m * 2 * COORDS..(k + 1) * m * 2 * COORDS];
             self.head.forward(ho, m, out);
-            self.integrate(
-                out,
-                k,
-                frames,
-                &mut x_prev,
-                &mut v_prev,
-                &mut mean,
-                &mut sigma,
-                &mut input,
-                masks,
-            );
+            self.integrate(out, k, &mut d, masks);
         }
+        let (mean, sigma) = (&d.mean, &d.sigma);
 
         // The loss and its gradients with respect to each frame's mean and
         // the head's raw σ output.
