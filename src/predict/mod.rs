@@ -167,12 +167,22 @@ pub trait Predictor: Send + Sync {
     /// `requests[i]`, batched where the predictor can (a learned model runs
     /// them in one forward pass); one after another by default. Each
     /// prediction is the one [`Predictor::predict`] gives alone, to float
-    /// rounding.
+    /// rounding. A request per observation, or an error.
     fn predict_many(
         &self,
         observed: &[Motion],
         requests: &[PredictRequest],
     ) -> Result<Vec<Prediction>, PredictError> {
+        if observed.len() != requests.len() {
+            return Err(PredictError::BadInput {
+                predictor: self.name(),
+                problem: format!(
+                    "{} observations with {} requests",
+                    observed.len(),
+                    requests.len()
+                ),
+            });
+        }
         observed
             .iter()
             .zip(requests)

@@ -160,3 +160,16 @@ fn a_batch_with_different_horizons_or_a_short_window_is_refused() {
         .to_string();
     assert!(e.contains("3 observations with 2 requests"), "{e}");
 }
+
+#[test]
+fn the_default_batch_refuses_mismatched_lengths_too() {
+    // A model-free predictor uses the trait's one-after-another default.
+    let p = safehri::predict::baselines::ZeroVelocity;
+    let obs = people(48);
+    let e = p
+        .predict_many(&obs, &requests(2, 1))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("3 observations with 2 requests"), "{e}");
+    assert_eq!(p.predict_many(&obs, &requests(3, 1)).unwrap().len(), 3);
+}
