@@ -382,9 +382,18 @@ impl LearnedPredictor {
             .as_ref()
             .map_or(1.0, |c| c.scale);
         let to_vec = |c: &[f32]| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64);
-        let mut predictions = Vec::with_capacity(observed.len());
-        let mut first_row = 0;
-        for ((_, anchor), &n) in windows.iter().zip(&rows) {
+        let mut first_rows = Vec::with_capacity(rows.len());
+        let mut next = 0;
+        for &n in &rows {
+            first_rows.push(next);
+            next += n;
+        }
+        // Back to the world frame, a person at a time (on the threads when
+        // there are several: ~10⁵ points a person).
+        let person = |(((_, anchor), &n), &first_row): (
+            (&(Vec<f32>, crate::predict::fmp::data::Anchor), &usize),
+            &usize,
+        )| {
             let row = |v: &'_ [f32], s: usize| -> Vec<f32> {
                 v[(first_row + s) * f * COORDS..(first_row + s + 1) * f * COORDS].to_vec()
             };
@@ -407,9 +416,25 @@ impl LearnedPredictor {
                     })
                     .collect()
             });
-            predictions.push(Prediction { samples, sigma });
-            first_row += n;
-        }
+            Prediction { samples, sigma }
+        };
+        let predictions: Vec<Prediction> = if windows.len() > 1 && rayon::current_num_threads() > 1
+        {
+            use rayon::prelude::*;
+            windows
+                .par_iter()
+                .zip(&rows)
+                .zip(&first_rows)
+                .map(person)
+                .collect()
+        } else {
+            windows
+                .iter()
+                .zip(&rows)
+                .zip(&first_rows)
+                .map(person)
+                .collect()
+        };
         let timing = PredictTiming {
             prepare_ms: (t1 - t0).as_secs_f64() * 1e3,
             forward_ms: (t2 - t1).as_secs_f64() * 1e3,
