@@ -228,7 +228,8 @@ impl NativeNet {
                     loss += ((d * d / (2.0 * var) + s.ln()) * w) as f64;
                     g_mean[base + c] = -d / var * w * scale;
                     let g_s = (-(d * d) / (var * s) + 1.0 / s) * w * scale;
-                    g_raw_sigma[base + c] = g_s * self.sigma_scale * sigmoid(raw[c]);
+                    // d softplus / dx is the logistic function.
+                    g_raw_sigma[base + c] = g_s * self.sigma_scale * fast_math::sigmoid(raw[c]);
                 }
             }
         }
@@ -386,9 +387,4 @@ fn add_masked(acc: &mut [f32], g: &[f32], mask: Option<&[f32]>) {
             }
         }
     }
-}
-
-/// The logistic function (the derivative of softplus).
-fn sigmoid(x: f32) -> f32 {
-    fast_math::sigmoid(x)
 }
