@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use safehri::motion::FrameConvention;
+use safehri::motion::{FrameConvention, JointSet};
 
 use super::data::{DataArgs, SensorArgs, open_source, select_some_actions};
 
@@ -32,6 +32,11 @@ pub struct TrainArgs {
     /// Do not rotate the working frame to the hips' heading.
     #[arg(long)]
     pub no_yaw_align: bool,
+    /// The joints the network predicts: 17 (default; the runner's people)
+    /// or 22 (the literature's, with --frame local; eval averages it over
+    /// 32 with --joints 32).
+    #[arg(long, default_value = "17")]
+    pub joints: JointSet,
     /// Training subjects.
     #[arg(long, value_delimiter = ',', default_value = "S1,S6,S7,S8,S9")]
     pub subjects: Vec<String>,
@@ -160,6 +165,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
     }
     net.frame = args.frame;
     net.yaw_align = !args.no_yaw_align;
+    net.joints = args.joints;
     net.validate()
         .map_err(|e| anyhow::anyhow!("model options: {e}"))?;
     let mut cfg = TrainConfig::new(net, args.out.clone());

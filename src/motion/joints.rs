@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
+
+use super::Motion;
 use std::str::FromStr;
 
 /// A named subset of the 32 Human3.6M joints, as used by the literature.
@@ -79,6 +81,41 @@ impl JointSet {
     }
 }
 
+/// The joints of the 32 outside the 22-joint set that never move in the
+/// root-relative convention (hips, both hip bases, spine base).
+pub const J32_STATIC: [usize; 4] = [0, 1, 6, 11];
+/// The duplicated joints of the 32 outside the 22-joint set, each with the
+/// twin it coincides with (shoulder bases on the thorax, thumbs and wrist
+/// ends on their hands and wrists).
+pub const J32_TWINS: [(usize, usize); 6] =
+    [(16, 13), (20, 19), (23, 22), (24, 13), (28, 27), (31, 30)];
+
+/// A 22-joint motion completed to the 32 joints as the literature scores
+/// it (Mao et al. 2019 and the works after): the 22 from `predicted`, each
+/// duplicate copied from its twin, each static joint from `truth` (32
+/// joints, the same frames).
+///
+/// # Panics
+/// If `predicted` is not 22 joints, `truth` not 32, or their frames differ
+/// (caller bugs: eval checks the shapes first).
+pub fn complete_j22_to_j32(predicted: &Motion, truth: &Motion) -> Motion {
+    assert_eq!(predicted.joints(), J22_INDICES.len(), "a 22-joint motion");
+    assert_eq!(truth.joints(), J32_INDICES.len(), "a 32-joint truth");
+    assert_eq!(predicted.frames(), truth.frames(), "the same frames");
+    let mut positions = Vec::with_capacity(truth.positions().len());
+    for t in 0..truth.frames() {
+        let mut frame = truth.frame(t).to_vec();
+        for (k, &j) in J22_INDICES.iter().enumerate() {
+            frame[j] = predicted.frame(t)[k];
+        }
+        for (dup, twin) in J32_TWINS {
+            frame[dup] = frame[twin];
+        }
+        positions.extend(frame);
+    }
+    Motion::new(J32_INDICES.len(), positions)
+}
+
 impl fmt::Display for JointSet {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.len())
@@ -119,6 +156,36 @@ mod tests {
             }
             let expected = J17_INDICES.iter().position(|&j| j as i32 == a).unwrap() as i32;
             assert_eq!(J17_PARENTS[k], expected, "joint {joint}");
+        }
+    }
+
+    #[test]
+    fn the_22_and_the_rest_make_the_32() {
+        let mut seen = [0; 32];
+        for &j in J22_INDICES.iter().chain(&J32_STATIC) {
+            seen[j] += 1;
+        }
+        for (dup, twin) in J32_TWINS {
+            seen[dup] += 1;
+            assert!(J22_INDICES.contains(&twin), "twin {twin} is predicted");
+        }
+        assert_eq!(seen, [1; 32], "each of the 32 exactly once");
+    }
+
+    #[test]
+    fn completion_takes_predictions_twins_and_static_truth() {
+        let p = |j: usize, s: f64| nalgebra::Vector3::new(j as f64, s, 0.0);
+        let truth = Motion::new(32, (0..64).map(|k| p(k % 32, 1.0)).collect());
+        let pred = Motion::new(22, (0..44).map(|k| p(k % 22, 2.0)).collect());
+        let full = complete_j22_to_j32(&pred, &truth);
+        assert_eq!((full.joints(), full.frames()), (32, 2));
+        for t in 0..2 {
+            let f = full.frame(t);
+            assert_eq!(f[0], p(0, 1.0), "static from truth");
+            assert_eq!(f[11], p(11, 1.0));
+            assert_eq!(f[13], p(9, 2.0), "13 is the 22-set's 10th joint");
+            assert_eq!(f[16], f[13], "a duplicate from its twin");
+            assert_eq!(f[31], f[30]);
         }
     }
 

@@ -11,8 +11,10 @@ use serde::ser::{SerializeMap, Serializer};
 
 use super::input::SensorModel;
 use super::{PredictRequest, Predictor};
+use crate::motion::joints::complete_j22_to_j32;
 use crate::motion::protocol::{Protocol, Window};
 use crate::motion::{FrameConvention, JointSet, Motion, MotionError, MotionSource};
+use std::borrow::Cow;
 
 /// Milliseconds per frame at 25 fps.
 pub const MS_PER_FRAME: u32 = 40;
@@ -132,17 +134,64 @@ impl EvalConfig {
             }
             frames.push(k);
         }
-        if let Some(set) = predictor.joint_set()
-            && set != self.joints
-        {
-            return Err(EvalError::Config(format!(
-                "{} predicts the {}-joint set; evaluate it on the {}-joint set",
-                predictor.name(),
-                set.len(),
-                set.len()
-            )));
-        }
+        JointScoring::resolve(predictor, self.joints)?;
         Ok(frames)
+    }
+}
+
+/// How a predictor's joints meet the scored set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointScoring {
+    /// The predictor sees and predicts the scored set (or takes any set).
+    Direct,
+    /// A 22-joint model scored over the 32 joints, the published rule: it
+    /// sees its 22, and its prediction is completed to the 32
+    /// ([`complete_j22_to_j32`]).
+    J22In32,
+}
+
+impl JointScoring {
+    /// The rule for `predictor` scored on `scored`, or why there is none.
+    pub fn resolve(predictor: &dyn Predictor, scored: JointSet) -> Result<Self, EvalError> {
+        match predictor.joint_set() {
+            None => Ok(JointScoring::Direct),
+            Some(set) if set == scored => Ok(JointScoring::Direct),
+            Some(JointSet::J22) if scored == JointSet::J32 => Ok(JointScoring::J22In32),
+            Some(set) => Err(EvalError::Config(format!(
+                "{} predicts the {set}-joint set and cannot be scored on the {scored}-joint set: use --joints {set}{}",
+                predictor.name(),
+                if set == JointSet::J22 {
+                    " or --joints 32 (the literature's averaging)"
+                } else {
+                    ""
+                }
+            ))),
+        }
+    }
+
+    /// What the predictor sees of an observation of the scored set.
+    pub fn observe(self, observed: Motion) -> Motion {
+        match self {
+            JointScoring::Direct => observed,
+            JointScoring::J22In32 => observed.select(JointSet::J22),
+        }
+    }
+
+    /// The truth (scored set) in the predictor's own joints.
+    pub fn model_truth(self, truth: &Motion) -> Cow<'_, Motion> {
+        match self {
+            JointScoring::Direct => Cow::Borrowed(truth),
+            JointScoring::J22In32 => Cow::Owned(truth.select(JointSet::J22)),
+        }
+    }
+
+    /// A predicted motion on the scored set, `truth` giving what the
+    /// predictor does not predict.
+    pub fn complete<'a>(self, predicted: &'a Motion, truth: &Motion) -> Cow<'a, Motion> {
+        match self {
+            JointScoring::Direct => Cow::Borrowed(predicted),
+            JointScoring::J22In32 => Cow::Owned(complete_j22_to_j32(predicted, truth)),
+        }
     }
 }
 
@@ -299,10 +348,14 @@ fn score_window(
     let motion = motion.expect("windows only come from present subactions");
     let start = window.first_predicted;
     let seed = window_seed(config.seed, action, window);
-    let observed = config
-        .sensor
-        .observe(&motion.slice(start - config.observed..start), seed);
+    let scoring = JointScoring::resolve(predictor, config.joints)?;
+    let observed = scoring.observe(
+        config
+            .sensor
+            .observe(&motion.slice(start - config.observed..start), seed),
+    );
     let truth = motion.slice(start..start + config.predicted);
+    let model_truth = scoring.model_truth(&truth);
     let request = PredictRequest {
         frames: config.predicted,
         samples: config.samples,
@@ -313,7 +366,7 @@ fn score_window(
         || prediction
             .samples
             .iter()
-            .any(|s| s.frames() != config.predicted || s.joints() != truth.joints())
+            .any(|s| s.frames() != config.predicted || s.joints() != model_truth.joints())
     {
         return Err(EvalError::Config(format!(
             "{} returned a prediction of the wrong shape for {action}_{} at frame {start}",
@@ -321,7 +374,8 @@ fn score_window(
             window.subaction
         )));
     }
-    let scored = prediction.sample_mean();
+    let mean = prediction.sample_mean();
+    let scored = scoring.complete(&mean, &truth);
     Ok(horizon_frames
         .iter()
         .map(|&k| scored.frame_error(k - 1, &truth, k - 1))

@@ -96,7 +96,7 @@ pub struct ValidationInfo {
     pub windows: usize,
     /// Training loss on them (Eq. 3 or MSE).
     pub loss: f64,
-    /// MPJPE (metres, 17 joints, working frame) of the sample mean,
+    /// MPJPE (metres, the model's joints, working frame) of the sample mean,
     /// averaged over all predicted frames.
     pub mpjpe: f64,
     /// MPJPE at 400, 1000 and 2000 ms (the last predicted frame where fewer are predicted).
@@ -204,7 +204,7 @@ pub fn read_meta(folder: &Path) -> Result<ModelMeta, ModelFileError> {
         .validate()
         .map_err(|e| invalid(&path, format!("net: {e}")))?;
     meta.norm
-        .validate()
+        .validate(&meta.net)
         .map_err(|e| invalid(&path, format!("norm: {e}")))?;
     if !(meta.oms.lambda > 0.0 && meta.oms.e_max > 0.0) {
         return Err(invalid(&path, "oms: lambda and e_max must be positive"));

@@ -11,15 +11,16 @@ use burn::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::predict::fmp::config::{COORDS, NetConfig};
+use crate::predict::fmp::config::NetConfig;
 use crate::predict::fmp::model::{GruCell, NetOutput, NormTensors, uniform_linear};
 
 /// Martinez et al.'s residual GRU seq2seq.
 #[derive(Module, Debug)]
 pub struct Seq2SeqNet {
-    /// The GRU cell (51 normalised positions → H), shared by encoder and decoder.
+    /// The GRU cell (C normalised positions → H, C coordinates a frame),
+    /// shared by encoder and decoder.
     pub cell: GruCell,
-    /// Linear output H → 51: the normalised velocity added to the last pose.
+    /// Linear output H → C: the normalised velocity added to the last pose.
     pub head: Linear,
 }
 
@@ -28,14 +29,15 @@ impl Seq2SeqNet {
     pub fn new(config: &NetConfig, seed: u64, device: &Device) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let h = config.hidden;
-        let cell = GruCell::new(COORDS, h, &mut rng, device);
-        let head = uniform_linear(h, COORDS, 0.1 / (h as f64).sqrt(), &mut rng, device);
+        let c = config.coords();
+        let cell = GruCell::new(c, h, &mut rng, device);
+        let head = uniform_linear(h, c, 0.1 / (h as f64).sqrt(), &mut rng, device);
         Seq2SeqNet { cell, head }
     }
 
-    /// Predicts `frames` frames from `obs` `[B, T, 51]` (working frame, metres).
+    /// Predicts `frames` frames from `obs` `[B, T, C]` (working frame, metres).
     pub fn forward(&self, obs: Tensor<3>, norm: &NormTensors, frames: usize) -> NetOutput {
-        let [b, t, _] = obs.dims();
+        let [b, t, c] = obs.dims();
         let hs = self.cell.hidden();
         let device = obs.device();
         let x = norm.normalize3(obs.clone());
@@ -45,8 +47,8 @@ impl Seq2SeqNet {
             let gi = gi_all.clone().narrow(1, s, 1).reshape([b, 3 * hs]);
             h = self.cell.step(gi, h, &None);
         }
-        let mut x_prev = obs.narrow(1, t - 1, 1).reshape([b, COORDS]);
-        let mut input = x.narrow(1, t - 1, 1).reshape([b, COORDS]);
+        let mut x_prev = obs.narrow(1, t - 1, 1).reshape([b, c]);
+        let mut input = x.narrow(1, t - 1, 1).reshape([b, c]);
         let mut means = Vec::with_capacity(frames);
         for _ in 0..frames {
             let gi = self.cell.ih.forward(input);

@@ -280,8 +280,23 @@ pub fn calibrate(
             cfg.samples
         )));
     }
-    let (seqs, _missing) =
-        super::fmp::data::load_sequences(source, &cfg.subjects, &cfg.actions, cfg.frame)?;
+    // The runner's people are the 17-joint set; a learned model says its own.
+    let joint_set = predictor
+        .joint_set()
+        .unwrap_or(crate::motion::JointSet::J17);
+    if cfg.root_relative && joint_set != crate::motion::JointSet::J17 {
+        return Err(super::eval::EvalError::Config(format!(
+            "calibrate: the root-relative reduction measures the pose from the root, joint 0 of the 17-joint set; {} predicts the {joint_set}-joint set, which has no root: use --reduction global",
+            predictor.name()
+        )));
+    }
+    let (seqs, _missing) = super::fmp::data::load_sequences(
+        source,
+        &cfg.subjects,
+        &cfg.actions,
+        cfg.frame,
+        joint_set,
+    )?;
     let all = super::fmp::data::windows(&seqs, cfg.observed + cfg.predicted, cfg.stride);
     if all.is_empty() {
         return Err(super::eval::EvalError::Config(format!(
@@ -306,8 +321,8 @@ pub fn calibrate(
         .enumerate()
         .map(|(i, r)| {
             let data = &seqs[r.sequence].data;
-            let c = super::fmp::config::COORDS;
-            let joints = super::fmp::config::JOINTS;
+            let joints = joint_set.len();
+            let c = 3 * joints;
             let frames = |range: std::ops::Range<usize>| -> Motion {
                 let positions = data[range.start * c..range.end * c]
                     .chunks(3)

@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::eval::{EvalError, window_seed};
+use super::eval::{EvalError, JointScoring, window_seed};
 use super::input::SensorModel;
 use super::oms::{self, OmsConfig};
 use super::umd::UmdReduction;
@@ -106,9 +106,13 @@ fn record(
         first_predicted: first,
     };
     let seed = window_seed(cfg.seed, action, &w);
-    let observed = cfg
-        .sensor
-        .observe(&motion.slice(first - cfg.observed..first), seed);
+    // UMD, OMS and σ work on the model's own joints; errors on the scored set.
+    let scoring = JointScoring::resolve(predictor, cfg.joints)?;
+    let observed = scoring.observe(
+        cfg.sensor
+            .observe(&motion.slice(first - cfg.observed..first), seed),
+    );
+    let model_truth = scoring.model_truth(&truth);
     let request = PredictRequest {
         frames: cfg.predicted,
         samples: cfg.samples,
@@ -118,7 +122,7 @@ fn record(
     if p.is_empty()
         || p.samples
             .iter()
-            .any(|s| s.frames() != cfg.predicted || s.joints() != truth.joints())
+            .any(|s| s.frames() != cfg.predicted || s.joints() != model_truth.joints())
     {
         return Err(EvalError::Config(format!(
             "{} returned a prediction of the wrong shape for {subject} {action}_{subaction} at frame {first}",
@@ -126,29 +130,27 @@ fn record(
         )));
     }
     let mean = p.sample_mean();
-    let err_mean: Vec<f64> = (0..cfg.predicted)
-        .map(|t| mean.frame_error(t, &truth, t))
-        .collect();
+    let errors = |m: &Motion| -> Vec<f64> {
+        let m = scoring.complete(m, &truth);
+        (0..cfg.predicted)
+            .map(|t| m.frame_error(t, &truth, t))
+            .collect()
+    };
+    let err_mean = errors(&mean);
     let d = (p.len() > 1).then(|| cfg.umd.score(&p));
     let sel = oms::select(&p, &cfg.oms);
-    let err_oms = sel.map(|s| {
-        (0..cfg.predicted)
-            .map(|t| p.samples[s.index].frame_error(t, &truth, t))
-            .collect()
-    });
+    let err_oms = sel.map(|s| errors(&p.samples[s.index]));
     let err_any = (p.len() > 1).then(|| {
+        let per_sample: Vec<Vec<f64>> = p.samples.iter().map(&errors).collect();
         (0..cfg.predicted)
-            .map(|t| {
-                p.samples
-                    .iter()
-                    .map(|s| s.frame_error(t, &truth, t))
-                    .sum::<f64>()
-                    / p.len() as f64
-            })
+            .map(|t| per_sample.iter().map(|e| e[t]).sum::<f64>() / p.len() as f64)
             .collect()
     });
+    // The trustworthy length and σ's coverage concern what the model
+    // predicts, on its own joints.
+    let truth = model_truth.as_ref();
     let t_real =
-        sel.map(|s| oms::real_trustworthy_length(&p.samples[s.index], &truth, cfg.oms.e_max));
+        sel.map(|s| oms::real_trustworthy_length(&p.samples[s.index], truth, cfg.oms.e_max));
     let mut covered = None;
     let mut nll_sum = None;
     let mut sigma_mean = None;

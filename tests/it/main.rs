@@ -11,6 +11,7 @@ mod eval_reference;
 mod experiment;
 mod h36m_data;
 mod h36m_malformed;
+mod joint_sets;
 mod layers;
 mod native_training;
 mod number_sweep;

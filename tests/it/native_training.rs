@@ -4,6 +4,7 @@
 
 use burn::prelude::*;
 use safehri::motion::synth::SyntheticSet;
+use safehri::motion::{FrameConvention, JointSet};
 use safehri::predict::fmp::Net;
 use safehri::predict::fmp::config::{ModelKind, NetConfig};
 use safehri::predict::fmp::data::{Batch, batch, load_sequences, norm_stats, windows};
@@ -16,12 +17,23 @@ use safehri::predict::fmp::training::{Backend, TrainEngine, batch_tensors};
 /// A small FMP config, a batch of `rows` synthetic windows (more than one
 /// chunk of the native pass) and its normalisation.
 fn setup(rows: usize) -> (NetConfig, Batch, NormStats) {
+    setup_joints(rows, JointSet::J17)
+}
+
+/// [`setup`] for a joint set (the 22-joint set root-relative, as it must be).
+fn setup_joints(rows: usize, joints: JointSet) -> (NetConfig, Batch, NormStats) {
     let mut net = NetConfig::new(ModelKind::Fmp, 16);
     net.observed = 12;
     net.predicted = 7;
+    net.joints = joints;
+    if joints == JointSet::J22 {
+        net.frame = FrameConvention::Local;
+    }
+    net.validate().unwrap();
     let subjects = vec!["S1".to_string()];
     let actions = vec!["synth-walking".to_string(), "synth-turning".to_string()];
-    let (seqs, _) = load_sequences(&SyntheticSet, &subjects, &actions, net.frame).unwrap();
+    let (seqs, _) =
+        load_sequences(&SyntheticSet, &subjects, &actions, net.frame, net.joints).unwrap();
     let refs: Vec<_> = windows(&seqs, net.observed + net.predicted, 5)
         .into_iter()
         .take(rows)
@@ -53,7 +65,14 @@ fn native_gradients(
 
 #[test]
 fn native_gradients_equal_burns_autodiff() {
-    let (cfg, b, norm) = setup(40);
+    for joints in [JointSet::J17, JointSet::J22] {
+        gradients_equal_burns(joints);
+    }
+}
+
+fn gradients_equal_burns(joints: JointSet) {
+    let (cfg, b, norm) = setup_joints(40, joints);
+    assert_eq!(b.observed.len(), 40 * 12 * 3 * joints.len());
     let device = Device::flex().autodiff();
     let net = Net::new(&cfg, 3, &device);
     let masks = McMasks::for_prediction(&cfg, 11, b.size);
@@ -72,7 +91,7 @@ fn native_gradients_equal_burns_autodiff() {
         let native = native_gradients(&net, &cfg, &b, &masks, &norm, beta);
         assert!(
             (native.loss - burn_loss).abs() < 1e-4 * burn_loss.abs().max(1.0),
-            "β {beta}: loss {} against burn's {burn_loss}",
+            "{joints} joints, β {beta}: loss {} against burn's {burn_loss}",
             native.loss
         );
         let layers = [
@@ -111,14 +130,17 @@ fn native_gradients_equal_burns_autodiff() {
             for (what, got, want) in [("weight", &got.w, &want_w), ("bias", &got.b, &want_b)] {
                 assert_eq!(got.len(), want.len());
                 let scale = want.iter().fold(0.0f32, |a, v| a.max(v.abs()));
-                assert!(scale > 0.0, "β {beta}: {name}.{what} has a zero gradient");
+                assert!(
+                    scale > 0.0,
+                    "{joints} joints, β {beta}: {name}.{what} has a zero gradient"
+                );
                 let worst = got
                     .iter()
                     .zip(want)
                     .fold(0.0f32, |a, (g, w)| a.max((g - w).abs()));
                 assert!(
                     worst <= 1e-3 * scale,
-                    "β {beta}: {name}.{what}: largest difference {worst} against a largest gradient {scale}"
+                    "{joints} joints, β {beta}: {name}.{what}: largest difference {worst} against a largest gradient {scale}"
                 );
             }
         }

@@ -2,10 +2,14 @@
 
 use burn::prelude::*;
 use nalgebra::{Rotation3, Vector3};
+use safehri::motion::JointSet;
 use safehri::motion::Motion;
 use safehri::predict::fmp::Net;
-use safehri::predict::fmp::bench::{random_predictor, test_observation};
-use safehri::predict::fmp::config::{COORDS, ModelKind, NetConfig};
+use safehri::predict::fmp::bench::{random_predictor, test_observation, test_observation_of};
+use safehri::predict::fmp::config::{ModelKind, NetConfig};
+
+/// Coordinates a frame of the 17-joint models these tests build.
+const COORDS: usize = 51;
 use safehri::predict::fmp::masks::McMasks;
 use safehri::predict::fmp::model::NormStats;
 use safehri::predict::fmp::training::Backend;
@@ -117,7 +121,7 @@ fn masks_are_the_same_at_every_step() {
         .collect();
     let rows: Vec<f32> = [local.clone(), local.clone(), local].concat();
     let x = Tensor::<3>::from_data(TensorData::new(rows, [3, 48, COORDS]), &device);
-    let norm = NormStats::identity().to_tensors(c.input_features(), &device);
+    let norm = NormStats::identity(&c).to_tensors(c.input_features(), &device);
     let out = net.forward(x, &m.to_tensors(&c, &device), &norm, 50);
     let mean = out.mean.into_data().try_to_vec::<f32>().unwrap();
     let n = 50 * COORDS;
@@ -220,11 +224,25 @@ fn bad_observations_are_errors_not_panics() {
 
 #[test]
 fn native_inference_equals_the_burn_forward() {
-    // The hand-written path and burn's forward, same weights, same masks.
-    for kind in [ModelKind::Fmp, ModelKind::Seq2Seq] {
+    // The hand-written path and burn's forward, same weights, same masks,
+    // on both joint sets a model may have.
+    for (kind, joints) in [
+        (ModelKind::Fmp, JointSet::J17),
+        (ModelKind::Seq2Seq, JointSet::J17),
+        (ModelKind::Fmp, JointSet::J22),
+        (ModelKind::Seq2Seq, JointSet::J22),
+    ] {
         let mut p = random_predictor(kind, 24, Backend::Flex).unwrap();
-        // Non-trivial normalisation so that it is exercised too.
         let mut meta = p.meta().clone();
+        let mut net = p.net().expect("a burn model").clone();
+        if joints == JointSet::J22 {
+            meta.net.joints = joints;
+            meta.net.frame = safehri::motion::FrameConvention::Local;
+            meta.net.validate().unwrap();
+            meta.norm = NormStats::identity(&meta.net);
+            net = Net::new(&meta.net, 5, &Device::flex());
+        }
+        // Non-trivial normalisation so that it is exercised too.
         for (k, (m, s)) in meta
             .norm
             .mean
@@ -237,14 +255,14 @@ fn native_inference_equals_the_burn_forward() {
         }
         p = safehri::predict::fmp::LearnedPredictor::from_parts(
             "x".into(),
-            p.net().expect("a burn model").clone(),
+            net,
             meta,
             Device::flex(),
             Backend::Flex,
         )
         .with_engine(safehri::predict::fmp::Engine::Native);
         assert_eq!(p.engine(), safehri::predict::fmp::Engine::Native);
-        let obs = test_observation(48);
+        let obs = test_observation_of(48, joints.len());
         let local: Vec<f32> = obs
             .positions()
             .iter()
@@ -260,14 +278,20 @@ fn native_inference_equals_the_burn_forward() {
             .zip(&mn)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
-        assert!(max_diff < 1e-4, "{kind}: means differ by {max_diff} m");
+        assert!(
+            max_diff < 1e-4,
+            "{kind}, {joints} joints: means differ by {max_diff} m"
+        );
         assert_eq!(sb.len(), sn.len());
         let max_sigma = sb
             .iter()
             .zip(&sn)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
-        assert!(max_sigma < 1e-5, "{kind}: σ differ by {max_sigma} m");
+        assert!(
+            max_sigma < 1e-5,
+            "{kind}, {joints} joints: σ differ by {max_sigma} m"
+        );
         assert!(mb.iter().any(|&v| v.abs() > 0.1), "a non-trivial output");
     }
 }

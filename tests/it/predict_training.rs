@@ -39,8 +39,14 @@ fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
         let mut c = tiny(kind, std::env::temp_dir());
         c.net.p_input = 0.0;
         c.net.p_hidden = 0.0;
-        let (seqs, _) =
-            load_sequences(&SyntheticSet, &c.subjects, &c.actions, c.net.frame).unwrap();
+        let (seqs, _) = load_sequences(
+            &SyntheticSet,
+            &c.subjects,
+            &c.actions,
+            c.net.frame,
+            c.net.joints,
+        )
+        .unwrap();
         let refs: Vec<_> = windows(&seqs, 18, 40).into_iter().take(8).collect();
         let norm = norm_stats(&seqs, &refs, &c.net);
         let b = batch(&seqs, &refs, &c.net);
@@ -186,7 +192,14 @@ fn augmentation() -> safehri::predict::fmp::training::NoiseAugmentation {
 #[test]
 fn augmented_training_sees_noisy_filtered_observations_and_clean_futures() {
     let c = tiny(ModelKind::Fmp, std::env::temp_dir());
-    let (seqs, _) = load_sequences(&SyntheticSet, &c.subjects, &c.actions, c.net.frame).unwrap();
+    let (seqs, _) = load_sequences(
+        &SyntheticSet,
+        &c.subjects,
+        &c.actions,
+        c.net.frame,
+        c.net.joints,
+    )
+    .unwrap();
     let refs: Vec<_> = windows(&seqs, 18, 40).into_iter().take(8).collect();
     let clean = batch(&seqs, &refs, &c.net);
     let a = augmentation();
@@ -297,6 +310,7 @@ fn the_sigma_factor_scales_every_samples_sigma_and_nothing_else() {
         &["S1".to_string()],
         &["synth-walking".to_string()],
         safehri::motion::FrameConvention::Global,
+        safehri::motion::JointSet::J17,
     )
     .unwrap();
     let m = safehri::motion::Motion::new(

@@ -8,14 +8,14 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::Net;
-use super::config::{COORDS, DYNAMICS, JOINTS, ModelKind, NetConfig};
+use super::config::{ModelKind, NetConfig};
 use super::data::Batch;
 use super::inference::LearnedPredictor;
 use super::masks::McMasks;
 use super::model::NormStats;
 use super::peer::{PeerComparison, PeerRound, ThreadSummary, TorchPeer, range};
 use super::training::{Backend, TrainConfig, TrainEngine, optimizer, train_step};
-use crate::motion::Motion;
+use crate::motion::{JointSet, Motion};
 use crate::predict::PredictRequest;
 use crate::predict::model_file::{self, ModelMeta};
 use crate::predict::oms::OmsConfig;
@@ -71,7 +71,7 @@ pub fn random_predictor(
     let device = backend.device()?;
     let net_cfg = NetConfig::new(kind, hidden);
     let net = Net::new(&net_cfg, 1, &device);
-    let mut norm = NormStats::identity();
+    let mut norm = NormStats::identity(&net_cfg);
     norm.std.iter_mut().for_each(|s| *s = 0.1);
     let meta = ModelMeta {
         format: model_file::FORMAT.into(),
@@ -97,9 +97,14 @@ pub fn random_predictor(
 
 /// A plausible 17-joint observation: a standing skeleton drifting forward.
 pub fn test_observation(frames: usize) -> Motion {
-    let mut pos = Vec::with_capacity(frames * JOINTS);
+    test_observation_of(frames, JointSet::J17.len())
+}
+
+/// [`test_observation`] with `joints` joints.
+pub fn test_observation_of(frames: usize, joints: usize) -> Motion {
+    let mut pos = Vec::with_capacity(frames * joints);
     for t in 0..frames {
-        for j in 0..JOINTS {
+        for j in 0..joints {
             let x = 0.02 * t as f64 + 0.05 * (j as f64 * 0.7).sin();
             pos.push(Vector3::new(
                 x,
@@ -108,7 +113,7 @@ pub fn test_observation(frames: usize) -> Motion {
             ));
         }
     }
-    Motion::new(JOINTS, pos)
+    Motion::new(joints, pos)
 }
 
 /// Times `iters` rounds of predictions of `samples` samples (after 3
@@ -129,7 +134,7 @@ pub fn bench_predict(
     // Each person seen from a place of their own: the test window shifted.
     let observations: Vec<Motion> = (0..most)
         .map(|p| {
-            let base = test_observation(cfg.observed);
+            let base = test_observation_of(cfg.observed, cfg.joint_count());
             let shift = Vector3::new(0.3 * p as f64, -0.2 * p as f64, 0.0);
             Motion::new(
                 base.joints(),
@@ -233,7 +238,7 @@ pub fn bench_train(
     cfg.batch = batch;
     let mut optim = optimizer(&cfg);
     let mut net = Net::new(&net_cfg, 1, &device);
-    let len = batch * COORDS;
+    let len = batch * net_cfg.coords();
     let b = Batch {
         size: batch,
         observed: (0..len * net_cfg.observed)
@@ -243,7 +248,7 @@ pub fn bench_train(
             .map(|i| ((i % 89) as f32) * 0.01)
             .collect(),
     };
-    let norm = NormStats::identity();
+    let norm = NormStats::identity(&net_cfg);
     let mut times = Vec::new();
     for s in 0..steps.max(1) + 1 {
         let masks = McMasks::for_prediction(&net_cfg, s as u64, batch);
@@ -275,12 +280,12 @@ pub fn bench_train(
 /// training window) through the forward pass: twice the multiply-adds of
 /// its matrix products (the element-wise work is not counted).
 pub fn fmp_flop_per_row(cfg: &NetConfig) -> f64 {
-    let (h, d) = (cfg.hidden as f64, DYNAMICS as f64);
+    let (h, d) = (cfg.hidden as f64, cfg.dynamics() as f64);
     let g = 3.0 * h;
     let enc_steps = cfg.observed.saturating_sub(3) as f64;
     let frames = cfg.predicted as f64;
     let step = d * g + h * g;
-    2.0 * (enc_steps * step + frames * (step + h * 2.0 * COORDS as f64))
+    2.0 * (enc_steps * step + frames * (step + h * 2.0 * cfg.coords() as f64))
 }
 
 /// `gemm`'s single-precision rate on `n × n` products on the current rayon

@@ -11,14 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::motion::FrameConvention;
-
-/// Joints the learned predictors work on (the 17-joint set).
-pub const JOINTS: usize = 17;
-/// Coordinates per frame (17 joints × 3).
-pub const COORDS: usize = JOINTS * 3;
-/// Input features per frame of the FMP: position, velocity and acceleration.
-pub const DYNAMICS: usize = 3 * COORDS;
+use crate::motion::{FrameConvention, JointSet};
 
 /// Which network a model folder holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -79,6 +72,16 @@ pub struct NetConfig {
     pub sigma_scale: f64,
     /// Smallest σ (metres).
     pub sigma_min: f64,
+    /// The joints the network predicts: the 17-joint set (the runner's
+    /// people are built from it; metadata written before this field read as
+    /// it) or the literature's 22 (root-relative only: the set has no root
+    /// or hips to anchor a global window on).
+    #[serde(default = "default_joints")]
+    pub joints: JointSet,
+}
+
+fn default_joints() -> JointSet {
+    JointSet::J17
 }
 
 impl NetConfig {
@@ -98,6 +101,7 @@ impl NetConfig {
             yaw_align: true,
             sigma_scale: 0.05,
             sigma_min: 1e-3,
+            joints: JointSet::J17,
         }
     }
 
@@ -123,14 +127,44 @@ impl NetConfig {
         if !(self.sigma_scale > 0.0 && self.sigma_min > 0.0) {
             return Err("sigma_scale and sigma_min must be positive".into());
         }
+        match self.joints {
+            JointSet::J17 => {}
+            JointSet::J22 if self.frame == FrameConvention::Local => {}
+            JointSet::J22 => {
+                return Err(format!(
+                    "joints = 22 needs frame = local: the 22-joint set has no root or hips to anchor a {} window on",
+                    self.frame
+                ));
+            }
+            JointSet::J32 => {
+                return Err("joints = 32: the 32-joint set repeats joints and holds static ones; train on 22 and average over 32 in eval (--joints 32)".into());
+            }
+        }
         Ok(())
     }
 
-    /// Input features per frame: 153 for the FMP, 51 for Seq2Seq.
+    /// Joints per frame (17 or 22).
+    pub fn joint_count(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Coordinates per frame (3 per joint: 51 or 66).
+    pub fn coords(&self) -> usize {
+        3 * self.joint_count()
+    }
+
+    /// Dynamics features per frame (position, velocity and acceleration:
+    /// 153 or 198).
+    pub fn dynamics(&self) -> usize {
+        3 * self.coords()
+    }
+
+    /// Input features per frame: the dynamics for the FMP, positions for
+    /// Seq2Seq.
     pub fn input_features(&self) -> usize {
         match self.kind {
-            ModelKind::Fmp => DYNAMICS,
-            ModelKind::Seq2Seq => COORDS,
+            ModelKind::Fmp => self.dynamics(),
+            ModelKind::Seq2Seq => self.coords(),
         }
     }
 }

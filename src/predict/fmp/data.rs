@@ -1,10 +1,10 @@
-//! Training data: Human3.6M sequences of the 17 joints, cut into windows of
+//! Training data: Human3.6M sequences of a model's joint set, cut into windows of
 //! observed + predicted frames, moved into the working frame (anchored at
 //! the last observed root position, optionally yaw-aligned) and batched.
 
 use nalgebra::Vector3;
 
-use super::config::{COORDS, DYNAMICS, JOINTS, NetConfig};
+use super::config::NetConfig;
 use super::model::NormStats;
 use crate::motion::{FrameConvention, JointSet, Motion, MotionError, MotionSource};
 use crate::predict::input::SensorModel;
@@ -25,10 +25,17 @@ const RIGHT_HIP: usize = 1;
 const LEFT_HIP: usize = 4;
 
 impl Anchor {
-    /// The anchor of an observation whose last frame is `last` (17 joints):
-    /// origin at its root; with `yaw_align`, +X along the hips' right-to-left
-    /// axis projected on the floor.
-    pub fn from_last_frame(last: &[Vector3<f64>], yaw_align: bool) -> Self {
+    /// The anchor of an observation whose last frame is `last` (the joints
+    /// of `joints`): for the 17-joint set, origin at its root and, with
+    /// `yaw_align`, +X along the hips' right-to-left axis projected on the
+    /// floor. The 22-joint set has no root or hips: its models are
+    /// root-relative only ([`NetConfig::validate`]), where the root stays at
+    /// the origin and the hips on X, so its anchor is the identity (what the
+    /// 17-joint rule gives there).
+    pub fn from_last_frame(last: &[Vector3<f64>], joints: JointSet, yaw_align: bool) -> Self {
+        if joints != JointSet::J17 {
+            return Anchor::identity();
+        }
         let origin = last[0];
         let d = last[LEFT_HIP] - last[RIGHT_HIP];
         let yaw = if yaw_align && d.x.hypot(d.y) > 1e-6 {
@@ -40,6 +47,15 @@ impl Anchor {
             origin,
             yaw,
             sin_cos: yaw.sin_cos(),
+        }
+    }
+
+    /// The working frame is the world.
+    pub fn identity() -> Self {
+        Anchor {
+            origin: Vector3::zeros(),
+            yaw: 0.0,
+            sin_cos: (0.0, 1.0),
         }
     }
 
@@ -68,7 +84,8 @@ impl Anchor {
     }
 }
 
-/// One loaded sequence: 17 joints, 25 fps, world frame, f32, frame-major.
+/// One loaded sequence: a joint set's joints, 25 fps, world frame, f32,
+/// frame-major.
 #[derive(Clone, Debug)]
 pub struct Sequence {
     /// Subject folder, e.g. `S1`.
@@ -77,19 +94,20 @@ pub struct Sequence {
     pub action: String,
     /// Subaction (1 or 2).
     pub subaction: u32,
-    /// `frames × 51` positions, metres.
+    /// Joints per frame.
+    pub joints: usize,
+    /// `frames × 3·joints` positions, metres.
     pub data: Vec<f32>,
 }
 
 impl Sequence {
     /// Frames in the sequence.
     pub fn frames(&self) -> usize {
-        self.data.len() / COORDS
+        self.data.len() / (3 * self.joints)
     }
 
-    /// A sequence from a 17-joint motion.
+    /// A sequence from a motion (any joint count).
     pub fn from_motion(subject: &str, action: &str, subaction: u32, motion: &Motion) -> Self {
-        assert_eq!(motion.joints(), JOINTS, "sequences hold 17 joints");
         let data = motion
             .positions()
             .iter()
@@ -99,6 +117,7 @@ impl Sequence {
             subject: subject.into(),
             action: action.into(),
             subaction,
+            joints: motion.joints(),
             data,
         }
     }
@@ -113,13 +132,15 @@ pub struct WindowRef {
     pub start: usize,
 }
 
-/// Loads the sequences of `subjects` × `actions` (both subactions where
-/// present; missing files are skipped and listed in the second value).
+/// Loads the `joints` of the sequences of `subjects` × `actions` (both
+/// subactions where present; missing files are skipped and listed in the
+/// second value).
 pub fn load_sequences(
     source: &dyn MotionSource,
     subjects: &[String],
     actions: &[String],
     frame: FrameConvention,
+    joints: JointSet,
 ) -> Result<(Vec<Sequence>, Vec<String>), MotionError> {
     let mut out = Vec::new();
     let mut missing = Vec::new();
@@ -130,9 +151,7 @@ pub fn load_sequences(
                     missing.push(format!("{subject}/{action}_{sub}"));
                     continue;
                 }
-                let m = source
-                    .load(subject, action, sub, frame)?
-                    .select(JointSet::J17);
+                let m = source.load(subject, action, sub, frame)?.select(joints);
                 out.push(Sequence::from_motion(subject, action, sub, &m));
             }
         }
@@ -157,12 +176,18 @@ pub fn windows(sequences: &[Sequence], length: usize, stride: usize) -> Vec<Wind
     out
 }
 
-/// Moves frames `range` of `data` (frame-major 51 values) into `anchor`'s
-/// frame, appending f32 values to `out`.
-fn push_local(data: &[f32], frames: std::ops::Range<usize>, anchor: &Anchor, out: &mut Vec<f32>) {
+/// Moves frames `range` of `data` (frame-major, `joints` a frame) into
+/// `anchor`'s frame, appending f32 values to `out`.
+fn push_local(
+    data: &[f32],
+    joints: usize,
+    frames: std::ops::Range<usize>,
+    anchor: &Anchor,
+    out: &mut Vec<f32>,
+) {
     for t in frames {
-        for j in 0..JOINTS {
-            let k = t * COORDS + 3 * j;
+        for j in 0..joints {
+            let k = (t * joints + j) * 3;
             let p = Vector3::new(data[k] as f64, data[k + 1] as f64, data[k + 2] as f64);
             let q = anchor.to_local(&p);
             out.extend([q.x as f32, q.y as f32, q.z as f32]);
@@ -170,18 +195,18 @@ fn push_local(data: &[f32], frames: std::ops::Range<usize>, anchor: &Anchor, out
     }
 }
 
-/// The 17 joints of frame `t` of frame-major `data`.
-fn last_frame(data: &[f32], t: usize) -> Vec<Vector3<f64>> {
-    (0..JOINTS)
+/// The `joints` joints of frame `t` of frame-major `data`.
+fn frame_at(data: &[f32], joints: usize, t: usize) -> Vec<Vector3<f64>> {
+    (0..joints)
         .map(|j| {
-            let k = t * COORDS + 3 * j;
+            let k = (t * joints + j) * 3;
             Vector3::new(data[k] as f64, data[k + 1] as f64, data[k + 2] as f64)
         })
         .collect()
 }
 
-/// A batch in the working frame: observations `[B, observed, 51]` and
-/// futures `[B, predicted, 51]`, row-major f32.
+/// A batch in the working frame: observations `[B, observed, C]` and
+/// futures `[B, predicted, C]` (C coordinates a frame), row-major f32.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Batch {
     /// Rows.
@@ -193,15 +218,22 @@ pub struct Batch {
 }
 
 /// Builds the batch of `refs` for `config`'s observed / predicted lengths.
+///
+/// # Panics
+/// If a sequence holds another joint count than `config`'s (a caller bug:
+/// load the sequences with `config.joints`).
 pub fn batch(sequences: &[Sequence], refs: &[WindowRef], config: &NetConfig) -> Batch {
-    let (o, p) = (config.observed, config.predicted);
-    let mut observed = Vec::with_capacity(refs.len() * o * COORDS);
-    let mut future = Vec::with_capacity(refs.len() * p * COORDS);
+    let (o, p, j) = (config.observed, config.predicted, config.joint_count());
+    let mut observed = Vec::with_capacity(refs.len() * o * 3 * j);
+    let mut future = Vec::with_capacity(refs.len() * p * 3 * j);
     for r in refs {
-        let data = &sequences[r.sequence].data;
-        let anchor = Anchor::from_last_frame(&last_frame(data, r.start + o - 1), config.yaw_align);
-        push_local(data, r.start..r.start + o, &anchor, &mut observed);
-        push_local(data, r.start + o..r.start + o + p, &anchor, &mut future);
+        let seq = &sequences[r.sequence];
+        assert_eq!(seq.joints, j, "sequence and model joint sets differ");
+        let data = &seq.data;
+        let last = frame_at(data, j, r.start + o - 1);
+        let anchor = Anchor::from_last_frame(&last, config.joints, config.yaw_align);
+        push_local(data, j, r.start..r.start + o, &anchor, &mut observed);
+        push_local(data, j, r.start + o..r.start + o + p, &anchor, &mut future);
     }
     Batch {
         size: refs.len(),
@@ -223,18 +255,20 @@ pub fn sensed_batch(
     sensors: &[SensorModel],
     window_seeds: &[u64],
 ) -> Batch {
-    let (o, p) = (config.observed, config.predicted);
-    let mut observed = Vec::with_capacity(refs.len() * o * COORDS);
-    let mut future = Vec::with_capacity(refs.len() * p * COORDS);
+    let (o, p, j) = (config.observed, config.predicted, config.joint_count());
+    let mut observed = Vec::with_capacity(refs.len() * o * 3 * j);
+    let mut future = Vec::with_capacity(refs.len() * p * 3 * j);
     for (i, r) in refs.iter().enumerate() {
-        let data = &sequences[r.sequence].data;
+        let seq = &sequences[r.sequence];
+        assert_eq!(seq.joints, j, "sequence and model joint sets differ");
+        let data = &seq.data;
         let positions = (r.start..r.start + o)
-            .flat_map(|t| last_frame(data, t))
+            .flat_map(|t| frame_at(data, j, t))
             .collect();
-        let sensed = sensors[i].observe(&Motion::new(JOINTS, positions), window_seeds[i]);
-        let (local, anchor) = observation_to_local(&sensed, config.yaw_align);
+        let sensed = sensors[i].observe(&Motion::new(j, positions), window_seeds[i]);
+        let (local, anchor) = observation_to_local(&sensed, config);
         observed.extend(local);
-        push_local(data, r.start + o..r.start + o + p, &anchor, &mut future);
+        push_local(data, j, r.start + o..r.start + o + p, &anchor, &mut future);
     }
     Batch {
         size: refs.len(),
@@ -243,11 +277,11 @@ pub fn sensed_batch(
     }
 }
 
-/// An observed motion (17 joints, world frame) in its working frame, as f32
-/// `[observed, 51]`, with the anchor to go back.
-pub fn observation_to_local(observed: &Motion, yaw_align: bool) -> (Vec<f32>, Anchor) {
+/// An observed motion (`config`'s joints, world frame) in its working frame,
+/// as f32 `[observed, C]`, with the anchor to go back.
+pub fn observation_to_local(observed: &Motion, config: &NetConfig) -> (Vec<f32>, Anchor) {
     let last = observed.frame(observed.frames() - 1);
-    let anchor = Anchor::from_last_frame(last, yaw_align);
+    let anchor = Anchor::from_last_frame(last, config.joints, config.yaw_align);
     let mut out = Vec::with_capacity(observed.positions().len() * 3);
     for p in observed.positions() {
         let q = anchor.to_local(p);
@@ -259,20 +293,21 @@ pub fn observation_to_local(observed: &Motion, yaw_align: bool) -> (Vec<f32>, An
 /// Mean and std of the dynamics features `[x, v, a]` over the observed
 /// frames of `refs` (frames 2.. of each observation), in the working frame.
 pub fn norm_stats(sequences: &[Sequence], refs: &[WindowRef], config: &NetConfig) -> NormStats {
-    let mut sum = vec![0.0f64; DYNAMICS];
-    let mut sq = vec![0.0f64; DYNAMICS];
+    let c = config.coords();
+    let mut sum = vec![0.0f64; 3 * c];
+    let mut sq = vec![0.0f64; 3 * c];
     let mut n = 0usize;
     for chunk in refs.chunks(256) {
         let b = batch(sequences, chunk, config);
         let o = config.observed;
         for w in 0..b.size {
-            let obs = &b.observed[w * o * COORDS..(w + 1) * o * COORDS];
+            let obs = &b.observed[w * o * c..(w + 1) * o * c];
             for t in 2..o {
-                for k in 0..COORDS {
-                    let x = obs[t * COORDS + k] as f64;
-                    let v = x - obs[(t - 1) * COORDS + k] as f64;
-                    let vp = obs[(t - 1) * COORDS + k] as f64 - obs[(t - 2) * COORDS + k] as f64;
-                    for (slot, val) in [(k, x), (COORDS + k, v), (2 * COORDS + k, v - vp)] {
+                for k in 0..c {
+                    let x = obs[t * c + k] as f64;
+                    let v = x - obs[(t - 1) * c + k] as f64;
+                    let vp = obs[(t - 1) * c + k] as f64 - obs[(t - 2) * c + k] as f64;
+                    for (slot, val) in [(k, x), (c + k, v), (2 * c + k, v - vp)] {
                         sum[slot] += val;
                         sq[slot] += val * val;
                     }
@@ -303,7 +338,7 @@ mod tests {
         let frame: Vec<Vector3<f64>> = (0..17)
             .map(|j| Vector3::new(1.0 + j as f64 * 0.1, 2.0 - j as f64 * 0.05, 0.9))
             .collect();
-        let a = Anchor::from_last_frame(&frame, true);
+        let a = Anchor::from_last_frame(&frame, JointSet::J17, true);
         let p = Vector3::new(0.3, -1.2, 1.7);
         let back = a.to_world(&a.to_local(&p));
         assert!((back - p).norm() < 1e-12);

@@ -11,7 +11,7 @@ use burn::prelude::*;
 use nalgebra::Vector3;
 
 use super::Net;
-use super::config::{COORDS, JOINTS, ModelKind};
+use super::config::ModelKind;
 use super::data::observation_to_local;
 use super::masks::{McMasks, sample_seed};
 use super::model::NormTensors;
@@ -210,7 +210,8 @@ impl LearnedPredictor {
     }
 
     /// The raw forward pass for `samples` rows of one observation in the
-    /// working frame (`[observed, 51]` f32): means and σ `[samples, frames, 51]`
+    /// working frame (`[observed, C]` f32, C coordinates a frame): means and
+    /// σ `[samples, frames, C]`
     /// as flat vectors (σ empty without one).
     pub fn forward_local(
         &self,
@@ -271,14 +272,15 @@ impl LearnedPredictor {
             panic!("forward_burn on an ONNX predictor");
         };
         let samples = masks.batch;
-        let o = groups[0].0.len() / COORDS;
-        let mut rows = Vec::with_capacity(o * COORDS * samples);
+        let c = self.meta.net.coords();
+        let o = groups[0].0.len() / c;
+        let mut rows = Vec::with_capacity(o * c * samples);
         for &(local, n) in groups {
             for _ in 0..n {
                 rows.extend_from_slice(local);
             }
         }
-        let obs = Tensor::<3>::from_data(TensorData::new(rows, [samples, o, COORDS]), device);
+        let obs = Tensor::<3>::from_data(TensorData::new(rows, [samples, o, c]), device);
         let masks = masks.to_tensors(&self.meta.net, device);
         let out = net.forward(obs, &masks, norm, frames);
         let mean = out.mean.into_data().try_to_vec::<f32>().unwrap_or_default();
@@ -333,10 +335,11 @@ impl LearnedPredictor {
             ));
         }
         let o = self.meta.net.observed;
+        let joints = self.meta.net.joint_count();
         for obs in observed {
-            if obs.joints() != JOINTS {
+            if obs.joints() != joints {
                 return Err(bad(format!(
-                    "predicts the 17-joint set; got {} joints",
+                    "predicts the {joints}-joint set; got {} joints",
                     obs.joints()
                 )));
             }
@@ -355,7 +358,7 @@ impl LearnedPredictor {
             .iter()
             .map(|obs| {
                 let window = obs.slice(obs.frames() - o..obs.frames());
-                observation_to_local(&window, self.meta.net.yaw_align)
+                observation_to_local(&window, &self.meta.net)
             })
             .collect();
         let stochastic = self.is_stochastic();
@@ -382,6 +385,7 @@ impl LearnedPredictor {
             .as_ref()
             .map_or(1.0, |c| c.scale);
         let to_vec = |c: &[f32]| Vector3::new(c[0] as f64, c[1] as f64, c[2] as f64);
+        let coords = self.meta.net.coords();
         let mut first_rows = Vec::with_capacity(rows.len());
         let mut next = 0;
         for &n in &rows {
@@ -395,13 +399,13 @@ impl LearnedPredictor {
             &usize,
         )| {
             let row = |v: &'_ [f32], s: usize| -> Vec<f32> {
-                v[(first_row + s) * f * COORDS..(first_row + s + 1) * f * COORDS].to_vec()
+                v[(first_row + s) * f * coords..(first_row + s + 1) * f * coords].to_vec()
             };
             let samples: Vec<Motion> = (0..n)
                 .map(|s| {
                     let v = row(&mean, s);
                     Motion::new(
-                        JOINTS,
+                        joints,
                         v.chunks(3).map(|c| anchor.to_world(&to_vec(c))).collect(),
                     )
                 })
@@ -450,7 +454,7 @@ impl Predictor for LearnedPredictor {
     }
 
     fn joint_set(&self) -> Option<JointSet> {
-        Some(JointSet::J17)
+        Some(self.meta.net.joints)
     }
 
     fn frame(&self) -> Option<crate::motion::FrameConvention> {

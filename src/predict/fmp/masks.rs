@@ -9,7 +9,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::config::{COORDS, JOINTS, ModelKind, NetConfig};
+use super::config::{ModelKind, NetConfig};
 use burn::prelude::*;
 
 /// The masks of a batch of samples, row-major `[batch, width]`, each value
@@ -18,7 +18,8 @@ use burn::prelude::*;
 pub struct McMasks {
     /// Rows (samples).
     pub batch: usize,
-    /// Input width (153 for the FMP, 51 for Seq2Seq).
+    /// Input width (the dynamics for the FMP, the positions for Seq2Seq:
+    /// 153 or 51 for 17 joints).
     pub input_width: usize,
     /// Hidden width.
     pub hidden: usize,
@@ -63,13 +64,14 @@ pub fn bernoulli(rng: &mut ChaCha8Rng, p: f64, n: usize, out: &mut Vec<f32>) {
     }
 }
 
-/// Whole-joint mask: one draw per joint, copied to its 3 coordinates in every
-/// block of `COORDS` values of the input (position, velocity, acceleration).
-fn joint_mask(rng: &mut ChaCha8Rng, p: f64, width: usize, out: &mut Vec<f32>) {
-    let mut per_joint = Vec::with_capacity(JOINTS);
-    bernoulli(rng, p, JOINTS, &mut per_joint);
+/// Whole-joint mask: one draw per joint of `joints`, copied to its 3
+/// coordinates in every block of `3 × joints` values of the input
+/// (position, velocity, acceleration).
+fn joint_mask(rng: &mut ChaCha8Rng, p: f64, joints: usize, width: usize, out: &mut Vec<f32>) {
+    let mut per_joint = Vec::with_capacity(joints);
+    bernoulli(rng, p, joints, &mut per_joint);
     for k in 0..width {
-        out.push(per_joint[(k % COORDS) / 3]);
+        out.push(per_joint[(k % (3 * joints)) / 3]);
     }
 }
 
@@ -77,6 +79,7 @@ impl McMasks {
     /// Draws the masks of `seeds.len()` samples, sample `i` from `seeds[i]`.
     pub fn draw(config: &NetConfig, seeds: &[u64]) -> Self {
         let width = config.input_features();
+        let joints = config.joint_count();
         let h = config.hidden;
         let n = seeds.len();
         let mut m = McMasks {
@@ -91,8 +94,8 @@ impl McMasks {
         };
         for &s in seeds {
             let mut rng = ChaCha8Rng::seed_from_u64(s);
-            joint_mask(&mut rng, config.p_input, width, &mut m.enc_in);
-            joint_mask(&mut rng, config.p_input, width, &mut m.dec_in);
+            joint_mask(&mut rng, config.p_input, joints, width, &mut m.enc_in);
+            joint_mask(&mut rng, config.p_input, joints, width, &mut m.dec_in);
             bernoulli(&mut rng, config.p_hidden, h, &mut m.enc_h);
             bernoulli(&mut rng, config.p_hidden, h, &mut m.dec_h);
             bernoulli(&mut rng, config.p_hidden, h, &mut m.out);

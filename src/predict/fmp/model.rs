@@ -10,7 +10,7 @@ use burn::tensor::activation::{sigmoid, softplus};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::config::{COORDS, DYNAMICS, NetConfig};
+use super::config::NetConfig;
 use super::masks::{MaskTensors, apply};
 
 /// A linear layer initialised from `rng` with `U(-bound, bound)` (weights and
@@ -82,28 +82,39 @@ impl GruCell {
 /// Per-feature normalisation of the network inputs, from the training data.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NormStats {
-    /// Mean of the 153 dynamics features `[x | v | a]` (metres, per frame).
+    /// Mean of the dynamics features `[x | v | a]` (metres, per frame): 153
+    /// for 17 joints, 198 for 22.
     pub mean: Vec<f32>,
     /// Standard deviation of the same features (at least 1e-3).
     pub std: Vec<f32>,
 }
 
 impl NormStats {
-    /// Identity statistics (mean 0, std 1): for tests.
-    pub fn identity() -> Self {
+    /// Identity statistics (mean 0, std 1) of `config`'s dynamics: for tests
+    /// and benchmarks.
+    pub fn identity(config: &NetConfig) -> Self {
         NormStats {
-            mean: vec![0.0; DYNAMICS],
-            std: vec![1.0; DYNAMICS],
+            mean: vec![0.0; config.dynamics()],
+            std: vec![1.0; config.dynamics()],
         }
     }
 
-    /// Checks the lengths and values (used on metadata read from disk).
-    pub fn validate(&self) -> Result<(), String> {
-        if self.mean.len() != DYNAMICS || self.std.len() != DYNAMICS {
+    /// Coordinates per frame the statistics are for (a third of the
+    /// dynamics features).
+    pub fn coords(&self) -> usize {
+        self.mean.len() / 3
+    }
+
+    /// Checks the lengths (`config`'s dynamics) and values (used on metadata
+    /// read from disk).
+    pub fn validate(&self, config: &NetConfig) -> Result<(), String> {
+        let expected = config.dynamics();
+        if self.mean.len() != expected || self.std.len() != expected {
             return Err(format!(
-                "normalisation has {} means and {} stds; expected {DYNAMICS} each",
+                "normalisation has {} means and {} stds; expected {expected} each ({} joints)",
                 self.mean.len(),
-                self.std.len()
+                self.std.len(),
+                config.joint_count()
             ));
         }
         if self.mean.iter().chain(&self.std).any(|v| !v.is_finite())
@@ -114,17 +125,18 @@ impl NormStats {
         Ok(())
     }
 
-    /// The statistics as tensors for a network taking `features` inputs (153
-    /// dynamics or 51 positions).
+    /// The statistics as tensors for a network taking `features` inputs (the
+    /// dynamics, or the positions alone).
     pub fn to_tensors(&self, features: usize, device: &Device) -> NormTensors {
+        let c = self.coords();
         let row =
             |v: &[f32]| Tensor::<2>::from_data(TensorData::new(v.to_vec(), [1, v.len()]), device);
         let inv: Vec<f32> = self.std.iter().map(|s| 1.0 / s).collect();
         NormTensors {
             in_mean: row(&self.mean[..features]),
             in_inv_std: row(&inv[..features]),
-            v_mean: row(&self.mean[COORDS..2 * COORDS]),
-            v_std: row(&self.std[COORDS..2 * COORDS]),
+            v_mean: row(&self.mean[c..2 * c]),
+            v_std: row(&self.std[c..2 * c]),
         }
     }
 }
@@ -136,9 +148,10 @@ pub struct NormTensors {
     pub in_mean: Tensor<2>,
     /// Inverse input stds `[1, F]`.
     pub in_inv_std: Tensor<2>,
-    /// Velocity means `[1, 51]`: the head's velocity output is de-normalised with them.
+    /// Velocity means `[1, C]` (C coordinates a frame): the head's velocity
+    /// output is de-normalised with them.
     pub v_mean: Tensor<2>,
-    /// Velocity stds `[1, 51]`.
+    /// Velocity stds `[1, C]`.
     pub v_std: Tensor<2>,
 }
 
@@ -154,8 +167,8 @@ impl NormTensors {
     }
 }
 
-/// The dynamics `[x_t, v_t, a_t]` of frames `2..T` of `[B, T, 51]` positions:
-/// `[B, T-2, 153]`.
+/// The dynamics `[x_t, v_t, a_t]` of frames `2..T` of `[B, T, C]` positions
+/// (C coordinates a frame): `[B, T-2, 3C]`.
 pub fn dynamics(obs: Tensor<3>) -> Tensor<3> {
     let t = obs.dims()[1];
     let v = obs.clone().narrow(1, 1, t - 1) - obs.clone().narrow(1, 0, t - 1);
@@ -163,8 +176,8 @@ pub fn dynamics(obs: Tensor<3>) -> Tensor<3> {
     Tensor::cat(vec![obs.narrow(1, 2, t - 2), v.narrow(1, 1, t - 2), a], 2)
 }
 
-/// What a forward pass returns: positions `[B, F, 51]` (the means) and, for
-/// the FMP, σ `[B, F, 51]`.
+/// What a forward pass returns: positions `[B, F, C]` (the means) and, for
+/// the FMP, σ `[B, F, C]`.
 #[derive(Clone, Debug)]
 pub struct NetOutput {
     /// Predicted positions (means), in the working frame, metres.
@@ -176,12 +189,12 @@ pub struct NetOutput {
 /// The Bayesian future motion predictor.
 #[derive(Module, Debug)]
 pub struct FmpNet {
-    /// Encoder GRU over the observed dynamics (153 → H).
+    /// Encoder GRU over the observed dynamics (3C → H).
     pub encoder: GruCell,
-    /// Decoder GRU over the predicted dynamics (153 → H), started from the
+    /// Decoder GRU over the predicted dynamics (3C → H), started from the
     /// encoder's last state.
     pub decoder: GruCell,
-    /// Linear head H → 102: velocity (51, normalised) then raw σ (51).
+    /// Linear head H → 2C: velocity (C, normalised) then raw σ (C).
     pub head: Linear,
     /// σ = sigma_min + sigma_scale · softplus(raw).
     #[module(skip)]
@@ -196,11 +209,12 @@ impl FmpNet {
     pub fn new(config: &NetConfig, seed: u64, device: &Device) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let h = config.hidden;
-        let encoder = GruCell::new(DYNAMICS, h, &mut rng, device);
-        let decoder = GruCell::new(DYNAMICS, h, &mut rng, device);
+        let (coords, dynamics) = (config.coords(), config.dynamics());
+        let encoder = GruCell::new(dynamics, h, &mut rng, device);
+        let decoder = GruCell::new(dynamics, h, &mut rng, device);
         // A small head: the first predictions are close to the mean velocity
         // with a moderate σ, which keeps the heteroscedastic loss stable.
-        let head = uniform_linear(h, 2 * COORDS, 0.1 / (h as f64).sqrt(), &mut rng, device);
+        let head = uniform_linear(h, 2 * coords, 0.1 / (h as f64).sqrt(), &mut rng, device);
         FmpNet {
             encoder,
             decoder,
@@ -210,7 +224,7 @@ impl FmpNet {
         }
     }
 
-    /// Predicts `frames` frames from `obs` `[B, T, 51]` (working frame,
+    /// Predicts `frames` frames from `obs` `[B, T, C]` (working frame,
     /// metres) under per-row masks. Every row is one sample; repeat an
     /// observation N times to draw N samples in one pass.
     pub fn forward(
@@ -220,7 +234,7 @@ impl FmpNet {
         norm: &NormTensors,
         frames: usize,
     ) -> NetOutput {
-        let [b, t, _] = obs.dims();
+        let [b, t, coords] = obs.dims();
         let h_units = self.encoder.hidden();
         let device = obs.device();
         let feats = dynamics(obs.clone()); // frames 2..T
@@ -239,10 +253,10 @@ impl FmpNet {
             let gi = gi_all.clone().narrow(1, s, 1).reshape([b, 3 * h_units]);
             h = self.encoder.step(gi, h, &masks.enc_h);
         }
-        let mut x_prev = obs.clone().narrow(1, t - 1, 1).reshape([b, COORDS]);
-        let mut v_prev = x_prev.clone() - obs.narrow(1, t - 2, 1).reshape([b, COORDS]);
+        let mut x_prev = obs.clone().narrow(1, t - 1, 1).reshape([b, coords]);
+        let mut v_prev = x_prev.clone() - obs.narrow(1, t - 2, 1).reshape([b, coords]);
         let mut input = apply(
-            feats.narrow(1, steps - 1, 1).reshape([b, DYNAMICS]),
+            feats.narrow(1, steps - 1, 1).reshape([b, 3 * coords]),
             &masks.dec_in,
         );
         let mut means = Vec::with_capacity(frames);
@@ -251,9 +265,9 @@ impl FmpNet {
             let gi = self.decoder.ih.forward(input);
             h = self.decoder.step(gi, h, &masks.dec_h);
             let out = self.head.forward(apply(h.clone(), &masks.out));
-            let v = out.clone().narrow(1, 0, COORDS) * norm.v_std.clone() + norm.v_mean.clone();
+            let v = out.clone().narrow(1, 0, coords) * norm.v_std.clone() + norm.v_mean.clone();
             let sigma =
-                softplus(out.narrow(1, COORDS, COORDS), 1.0) * self.sigma_scale + self.sigma_min;
+                softplus(out.narrow(1, coords, coords), 1.0) * self.sigma_scale + self.sigma_min;
             let x = x_prev + v.clone();
             let a = v.clone() - v_prev;
             let dynamics = norm.normalize2(Tensor::cat(vec![x.clone(), v.clone(), a], 1));

@@ -6,9 +6,8 @@ use std::path::Path;
 
 use tract_onnx::pb;
 
-use super::{CONTRACT, DEFAULT_TRAIN_SUBJECTS, MASK_PREFIX, MEAN, OBSERVED, SIGMA};
+use super::{CONTRACT, DEFAULT_TRAIN_SUBJECTS, JOINTS, MASK_PREFIX, MEAN, OBSERVED, SIGMA};
 use crate::motion::FrameConvention;
-use crate::predict::fmp::config::JOINTS;
 use crate::predict::model_file::{ModelFileError, invalid};
 
 /// One dropout-mask input.

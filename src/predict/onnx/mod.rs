@@ -35,7 +35,7 @@ use rand_chacha::ChaCha8Rng;
 use tract_onnx::prelude::*;
 
 use super::PredictError;
-use super::fmp::config::{COORDS, JOINTS, ModelKind, NetConfig};
+use super::fmp::config::{ModelKind, NetConfig};
 use super::fmp::masks::{bernoulli, sample_seed};
 use super::fmp::model::NormStats;
 use super::model_file::{
@@ -48,6 +48,10 @@ pub use contract::{Contract, MaskInput, read_contract};
 
 /// The contract version this build reads.
 pub const CONTRACT: &str = "1";
+/// Joints a frame in the contract: the 17-joint set, the runner's people.
+pub const JOINTS: usize = 17;
+/// Coordinates a frame in the contract.
+const COORDS: usize = 3 * JOINTS;
 /// The observed-window input.
 pub const OBSERVED: &str = "observed";
 /// The prefix of dropout-mask inputs.
@@ -362,12 +366,14 @@ impl OnnxNet {
             yaw_align: c.yaw_align,
             sigma_scale: 1.0,
             sigma_min: 1e-6,
+            joints: crate::motion::JointSet::J17,
         };
+        let norm = NormStats::identity(&net);
         Ok(ModelMeta {
             format: FORMAT.into(),
             version: META_VERSION,
             net,
-            norm: NormStats::identity(),
+            norm,
             weights_bytes: bytes,
             weights_fnv1a64: fnv.to_string(),
             umd: calibration.as_ref().and_then(|c| c.umd.clone()),

@@ -16,7 +16,7 @@ mod linalg;
 pub mod train;
 
 use super::Net;
-use super::config::{COORDS, DYNAMICS, ModelKind, NetConfig};
+use super::config::{ModelKind, NetConfig};
 use super::fast_math;
 use super::masks::McMasks;
 use super::model::NormStats;
@@ -28,15 +28,15 @@ const MIN_CHUNK_ROWS: usize = 8;
 /// The decoder's running state of `m` rows, and what it has produced.
 #[derive(Clone, Debug)]
 struct Decoding {
-    /// Last positions `[m, 51]`.
+    /// Last positions `[m, C]` (C coordinates a frame).
     x_prev: Vec<f32>,
-    /// Last velocities `[m, 51]`.
+    /// Last velocities `[m, C]`.
     v_prev: Vec<f32>,
-    /// The next input `[m, 153]` (normalised, masked).
+    /// The next input `[m, 3C]` (normalised, masked).
     input: Vec<f32>,
-    /// Means `[m, frames, 51]`.
+    /// Means `[m, frames, C]`.
     mean: Vec<f32>,
-    /// σ `[m, frames, 51]`.
+    /// σ `[m, frames, C]`.
     sigma: Vec<f32>,
     /// Frames decoded in all.
     frames: usize,
@@ -92,6 +92,8 @@ impl Cell {
 pub struct NativeNet {
     kind: ModelKind,
     hidden: usize,
+    /// Coordinates a frame (3 per joint).
+    coords: usize,
     encoder: Cell,
     decoder: Option<Cell>,
     head: Dense,
@@ -145,16 +147,18 @@ impl NativeNet {
             ),
         };
         let features = config.input_features();
+        let c = config.coords();
         NativeNet {
             kind: config.kind,
             hidden: encoder.hh.d_in,
+            coords: c,
             encoder,
             decoder,
             head: get("head"),
             mean: norm.mean[..features].to_vec(),
             inv_std: norm.std[..features].iter().map(|s| 1.0 / s).collect(),
-            v_mean: norm.mean[COORDS..2 * COORDS].to_vec(),
-            v_std: norm.std[COORDS..2 * COORDS].to_vec(),
+            v_mean: norm.mean[c..2 * c].to_vec(),
+            v_std: norm.std[c..2 * c].to_vec(),
             sigma_scale: config.sigma_scale as f32,
             sigma_min: config.sigma_min as f32,
             use_in_masks: config.kind == ModelKind::Fmp && config.p_input > 0.0,
@@ -172,10 +176,10 @@ impl NativeNet {
     }
 
     /// Predicts `frames` frames for `masks.batch` rows: each group
-    /// `(observation, rows)` of `groups` (observation `[T, 51]`, working
+    /// `(observation, rows)` of `groups` (observation `[T, C]`, working
     /// frame; every group the same `T`) fills that many consecutive rows: a
     /// group per person, each person's rows computed as they would be alone.
-    /// Means and σ `[rows, frames, 51]` (σ empty for Seq2Seq).
+    /// Means and σ `[rows, frames, C]` (σ empty for Seq2Seq).
     ///
     /// # Panics
     /// If the groups' rows do not add up to `masks.batch` (a caller bug).
@@ -218,7 +222,7 @@ impl NativeNet {
                 (mean, sigma)
             }
             ModelKind::Seq2Seq => {
-                let mut mean = Vec::with_capacity(masks.batch * frames * COORDS);
+                let mut mean = Vec::with_capacity(masks.batch * frames * self.coords);
                 for &(obs, rows) in groups {
                     let one = self.forward_s2s(obs, frames);
                     for _ in 0..rows {
@@ -231,29 +235,30 @@ impl NativeNet {
     }
 
     /// The normalised dynamics (position, velocity, acceleration) of frames
-    /// 2..T of one observation, `[T - 2, 153]`.
+    /// 2..T of one observation, `[T - 2, 3C]`.
     fn dynamics(&self, obs: &[f32]) -> Vec<f32> {
-        let t = obs.len() / COORDS;
-        let mut feats = vec![0.0f32; (t - 2) * DYNAMICS];
+        let c = self.coords;
+        let t = obs.len() / c;
+        let mut feats = vec![0.0f32; (t - 2) * 3 * c];
         for s in 0..t - 2 {
             let f = s + 2;
-            let row = &mut feats[s * DYNAMICS..(s + 1) * DYNAMICS];
-            for k in 0..COORDS {
-                let x = obs[f * COORDS + k];
-                let v = x - obs[(f - 1) * COORDS + k];
-                let vp = obs[(f - 1) * COORDS + k] - obs[(f - 2) * COORDS + k];
+            let row = &mut feats[s * 3 * c..(s + 1) * 3 * c];
+            for k in 0..c {
+                let x = obs[f * c + k];
+                let v = x - obs[(f - 1) * c + k];
+                let vp = obs[(f - 1) * c + k] - obs[(f - 2) * c + k];
                 row[k] = x;
-                row[COORDS + k] = v;
-                row[2 * COORDS + k] = v - vp;
+                row[c + k] = v;
+                row[2 * c + k] = v - vp;
             }
         }
         self.normalize(&mut feats);
         feats
     }
 
-    /// The encoder's masked inputs of `m` rows, step-major (`[step][row][153]`,
+    /// The encoder's masked inputs of `m` rows, step-major (`[step][row][3C]`,
     /// so that a step's rows are contiguous), from each row's normalised
-    /// dynamics: `feats(r)` gives row `r`'s `[steps, 153]`.
+    /// dynamics: `feats(r)` gives row `r`'s `[steps, 3C]`.
     fn encoder_inputs<'a>(
         &self,
         feats: impl Fn(usize) -> &'a [f32],
@@ -261,12 +266,13 @@ impl NativeNet {
         enc_steps: usize,
     ) -> Vec<f32> {
         let m = masks.batch;
-        let mut x = Vec::with_capacity(enc_steps * m * DYNAMICS);
+        let d = 3 * self.coords;
+        let mut x = Vec::with_capacity(enc_steps * m * d);
         for s in 0..enc_steps {
             for r in 0..m {
-                let f = &feats(r)[s * DYNAMICS..(s + 1) * DYNAMICS];
+                let f = &feats(r)[s * d..(s + 1) * d];
                 if self.use_in_masks {
-                    let mask = &masks.enc_in[r * DYNAMICS..(r + 1) * DYNAMICS];
+                    let mask = &masks.enc_in[r * d..(r + 1) * d];
                     x.extend(f.iter().zip(mask).map(|(a, b)| a * b));
                 } else {
                     x.extend_from_slice(f);
@@ -276,13 +282,15 @@ impl NativeNet {
         x
     }
 
-    /// One decoded frame of one row: the head's output `o` (`[102]`:
-    /// normalised velocity, raw σ) integrated from the previous position and
-    /// velocity (updated in place), the frame's mean and σ written, and the
-    /// next decoder input built (normalised, masked by `mask`).
+    /// One decoded frame of one row, `C` coordinates a frame and `D = 3C`
+    /// inputs: the head's output `o` (`[2C]`: normalised velocity, raw σ)
+    /// integrated from the previous position and velocity (updated in
+    /// place), the frame's mean and σ written, and the next decoder input
+    /// built (normalised, masked by `mask`). Fixed sizes let the loops
+    /// vectorise (slices kept their bounds checks).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn integrate_row(
+    fn integrate_row<const C: usize, const D: usize>(
         &self,
         o: &[f32],
         x_prev: &mut [f32],
@@ -292,17 +300,17 @@ impl NativeNet {
         input: &mut [f32],
         mask: Option<&[f32]>,
     ) {
-        let (o_v, o_s) = o.split_at(COORDS);
-        let o_v: &[f32; COORDS] = o_v.try_into().expect("head output width");
-        let o_s: &[f32; COORDS] = o_s[..COORDS].try_into().expect("head output width");
-        let x_prev: &mut [f32; COORDS] = x_prev.try_into().expect("width");
-        let v_prev: &mut [f32; COORDS] = v_prev.try_into().expect("width");
-        let mean: &mut [f32; COORDS] = mean.try_into().expect("width");
-        let sigma: &mut [f32; COORDS] = sigma.try_into().expect("width");
-        let input: &mut [f32; DYNAMICS] = input.try_into().expect("width");
-        let v_std: &[f32; COORDS] = self.v_std[..].try_into().expect("width");
-        let v_mean: &[f32; COORDS] = self.v_mean[..].try_into().expect("width");
-        for c in 0..COORDS {
+        let (o_v, o_s) = o.split_at(C);
+        let o_v: &[f32; C] = o_v.try_into().expect("head output width");
+        let o_s: &[f32; C] = o_s[..C].try_into().expect("head output width");
+        let x_prev: &mut [f32; C] = x_prev.try_into().expect("width");
+        let v_prev: &mut [f32; C] = v_prev.try_into().expect("width");
+        let mean: &mut [f32; C] = mean.try_into().expect("width");
+        let sigma: &mut [f32; C] = sigma.try_into().expect("width");
+        let input: &mut [f32; D] = input.try_into().expect("width");
+        let v_std: &[f32; C] = self.v_std[..].try_into().expect("width");
+        let v_mean: &[f32; C] = self.v_mean[..].try_into().expect("width");
+        for c in 0..C {
             let v = o_v[c] * v_std[c] + v_mean[c];
             let x = x_prev[c] + v;
             let a = v - v_prev[c];
@@ -310,24 +318,24 @@ impl NativeNet {
             x_prev[c] = x;
             v_prev[c] = v;
             input[c] = x;
-            input[COORDS + c] = v;
-            input[2 * COORDS + c] = a;
+            input[C + c] = v;
+            input[2 * C + c] = a;
         }
-        for c in 0..COORDS {
+        for c in 0..C {
             sigma[c] = fast_math::softplus(o_s[c]) * self.sigma_scale + self.sigma_min;
         }
-        let mu: &[f32; DYNAMICS] = self.mean[..].try_into().expect("width");
-        let inv: &[f32; DYNAMICS] = self.inv_std[..].try_into().expect("width");
+        let mu: &[f32; D] = self.mean[..].try_into().expect("width");
+        let inv: &[f32; D] = self.inv_std[..].try_into().expect("width");
         match mask {
             // The order of burn's forward: normalise, then mask.
             Some(mask) => {
-                let mask: &[f32; DYNAMICS] = mask.try_into().expect("width");
-                for k in 0..DYNAMICS {
+                let mask: &[f32; D] = mask.try_into().expect("width");
+                for k in 0..D {
                     input[k] = ((input[k] - mu[k]) * inv[k]) * mask[k];
                 }
             }
             None => {
-                for k in 0..DYNAMICS {
+                for k in 0..D {
                     input[k] = (input[k] - mu[k]) * inv[k];
                 }
             }
@@ -336,7 +344,13 @@ impl NativeNet {
 
     /// [`Self::integrate_row`] for the rows of decoded frame `k`.
     #[inline(always)]
-    fn integrate_rows(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
+    fn integrate_rows<const C: usize, const D: usize>(
+        &self,
+        out: &[f32],
+        k: usize,
+        d: &mut Decoding,
+        masks: &McMasks,
+    ) {
         let Decoding {
             x_prev,
             v_prev,
@@ -345,18 +359,16 @@ impl NativeNet {
             sigma,
             frames,
         } = d;
-        for r in 0..x_prev.len() / COORDS {
-            let base = (r * *frames + k) * COORDS;
-            let mask = self
-                .use_in_masks
-                .then(|| &masks.dec_in[r * DYNAMICS..(r + 1) * DYNAMICS]);
-            self.integrate_row(
-                &out[r * 2 * COORDS..(r + 1) * 2 * COORDS],
-                &mut x_prev[r * COORDS..(r + 1) * COORDS],
-                &mut v_prev[r * COORDS..(r + 1) * COORDS],
-                &mut mean[base..base + COORDS],
-                &mut sigma[base..base + COORDS],
-                &mut input[r * DYNAMICS..(r + 1) * DYNAMICS],
+        for r in 0..x_prev.len() / C {
+            let base = (r * *frames + k) * C;
+            let mask = self.use_in_masks.then(|| &masks.dec_in[r * D..(r + 1) * D]);
+            self.integrate_row::<C, D>(
+                &out[r * 2 * C..(r + 1) * 2 * C],
+                &mut x_prev[r * C..(r + 1) * C],
+                &mut v_prev[r * C..(r + 1) * C],
+                &mut mean[base..base + C],
+                &mut sigma[base..base + C],
+                &mut input[r * D..(r + 1) * D],
                 mask,
             );
         }
@@ -368,25 +380,47 @@ impl NativeNet {
     /// The CPU must support AVX2 (checked by the caller).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn integrate_rows_avx2(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
-        self.integrate_rows(out, k, d, masks)
+    unsafe fn integrate_rows_avx2<const C: usize, const D: usize>(
+        &self,
+        out: &[f32],
+        k: usize,
+        d: &mut Decoding,
+        masks: &McMasks,
+    ) {
+        self.integrate_rows::<C, D>(out, k, d, masks)
     }
 
-    /// Decoded frame `k` from the head's output `out` `[m, 102]`:
-    /// [`Self::integrate_rows`] on the widest vectors the CPU has (the same
-    /// results either way: no fused multiply-add).
-    fn integrate(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
+    /// [`Self::integrate_rows`] for `C` coordinates a frame, on the widest
+    /// vectors the CPU has (the same results either way: no fused
+    /// multiply-add).
+    fn integrate_sized<const C: usize, const D: usize>(
+        &self,
+        out: &[f32],
+        k: usize,
+        d: &mut Decoding,
+        masks: &McMasks,
+    ) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 is present.
-            return unsafe { self.integrate_rows_avx2(out, k, d, masks) };
+            return unsafe { self.integrate_rows_avx2::<C, D>(out, k, d, masks) };
         }
-        self.integrate_rows(out, k, d, masks)
+        self.integrate_rows::<C, D>(out, k, d, masks)
+    }
+
+    /// Decoded frame `k` from the head's output `out` `[m, 2C]`, for the
+    /// joint sets a model may have ([`NetConfig::validate`]).
+    fn integrate(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
+        match self.coords {
+            51 => self.integrate_sized::<51, 153>(out, k, d, masks),
+            66 => self.integrate_sized::<66, 198>(out, k, d, masks),
+            c => unreachable!("{c} coordinates: models hold the 17- or 22-joint set"),
+        }
     }
 
     /// The decoder's starting state of `m` rows for `frames` frames: last
     /// positions and velocities of each row's observation (`obs(r)`, `[T,
-    /// 51]`) and its first input (the last normalised dynamics `last(r)`,
+    /// C]`) and its first input (the last normalised dynamics `last(r)`,
     /// masked).
     fn decoder_start<'a>(
         &self,
@@ -396,17 +430,18 @@ impl NativeNet {
         frames: usize,
     ) -> Decoding {
         let m = masks.batch;
-        let mut x_prev = Vec::with_capacity(m * COORDS);
-        let mut v_prev = Vec::with_capacity(m * COORDS);
-        let mut input = Vec::with_capacity(m * DYNAMICS);
+        let c = self.coords;
+        let mut x_prev = Vec::with_capacity(m * c);
+        let mut v_prev = Vec::with_capacity(m * c);
+        let mut input = Vec::with_capacity(m * 3 * c);
         for r in 0..m {
             let o = obs(r);
-            let t = o.len() / COORDS;
-            x_prev.extend_from_slice(&o[(t - 1) * COORDS..t * COORDS]);
-            v_prev.extend((0..COORDS).map(|k| o[(t - 1) * COORDS + k] - o[(t - 2) * COORDS + k]));
+            let t = o.len() / c;
+            x_prev.extend_from_slice(&o[(t - 1) * c..t * c]);
+            v_prev.extend((0..c).map(|k| o[(t - 1) * c + k] - o[(t - 2) * c + k]));
             let first = last(r);
             if self.use_in_masks {
-                let mask = &masks.dec_in[r * DYNAMICS..(r + 1) * DYNAMICS];
+                let mask = &masks.dec_in[r * 3 * c..(r + 1) * 3 * c];
                 input.extend(first.iter().zip(mask).map(|(a, b)| a * b));
             } else {
                 input.extend_from_slice(first);
@@ -416,15 +451,16 @@ impl NativeNet {
             x_prev,
             v_prev,
             input,
-            mean: vec![0.0; m * frames * COORDS],
-            sigma: vec![0.0; m * frames * COORDS],
+            mean: vec![0.0; m * frames * c],
+            sigma: vec![0.0; m * frames * c],
             frames,
         }
     }
 
-    /// The FMP for `masks.batch` rows of one observation `obs` (`[T, 51]`).
+    /// The FMP for `masks.batch` rows of one observation `obs` (`[T, C]`).
     fn forward_fmp(&self, obs: &[f32], masks: &McMasks, frames: usize) -> (Vec<f32>, Vec<f32>) {
-        let t = obs.len() / COORDS;
+        let c = self.coords;
+        let t = obs.len() / c;
         let m = masks.batch;
         let hs = self.hidden;
         let dec = self.decoder.as_ref().expect("the FMP has a decoder");
@@ -443,10 +479,10 @@ impl NativeNet {
             self.encoder
                 .step(gi, &mut h, enc_h, m, &mut hm, &mut gh, None);
         }
-        let last = &feats[(steps - 1) * DYNAMICS..steps * DYNAMICS];
+        let last = &feats[(steps - 1) * 3 * c..steps * 3 * c];
         let mut d = self.decoder_start(|_| obs, |_| last, masks, frames);
         let dec_h = self.use_h_masks.then_some(&masks.dec_h[..]);
-        let mut out = vec![0.0f32; m * 2 * COORDS];
+        let mut out = vec![0.0f32; m * 2 * c];
         let mut gi = vec![0.0f32; m * 3 * hs];
         let mut hmo = vec![0.0f32; m * hs];
         for k in 0..frames {
@@ -466,16 +502,17 @@ impl NativeNet {
     }
 
     /// Seq2Seq has no masks: every row of an observation is the same, so
-    /// one row is computed (`[frames, 51]`).
+    /// one row is computed (`[frames, C]`).
     fn forward_s2s(&self, obs: &[f32], frames: usize) -> Vec<f32> {
-        let t = obs.len() / COORDS;
+        let c = self.coords;
+        let t = obs.len() / c;
         let hs = self.hidden;
         let mut x = obs.to_vec();
         self.normalize(&mut x);
         let mut gi_all = vec![0.0f32; (t - 1) * 3 * hs];
         self.encoder
             .ih
-            .forward(&x[..(t - 1) * COORDS], t - 1, &mut gi_all);
+            .forward(&x[..(t - 1) * c], t - 1, &mut gi_all);
         let mut h = vec![0.0f32; hs];
         let (mut hm, mut gh) = (Vec::new(), Vec::new());
         for s in 0..t - 1 {
@@ -489,18 +526,18 @@ impl NativeNet {
                 None,
             );
         }
-        let mut x_prev = obs[(t - 1) * COORDS..].to_vec();
-        let mut input = x[(t - 1) * COORDS..].to_vec();
+        let mut x_prev = obs[(t - 1) * c..].to_vec();
+        let mut input = x[(t - 1) * c..].to_vec();
         let mut gi = vec![0.0f32; 3 * hs];
-        let mut out = vec![0.0f32; COORDS];
-        let mut one = Vec::with_capacity(frames * COORDS);
+        let mut out = vec![0.0f32; c];
+        let mut one = Vec::with_capacity(frames * c);
         for _ in 0..frames {
             self.encoder.ih.forward(&input, 1, &mut gi);
             self.encoder
                 .step(&gi, &mut h, None, 1, &mut hm, &mut gh, None);
             self.head.forward(&h, 1, &mut out);
-            for c in 0..COORDS {
-                x_prev[c] += out[c] * self.v_std[c] + self.v_mean[c];
+            for k in 0..c {
+                x_prev[k] += out[k] * self.v_std[k] + self.v_mean[k];
             }
             one.extend_from_slice(&x_prev);
             input.copy_from_slice(&x_prev);

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 
 use super::NativeNet;
 use super::linalg::{Dense, gru_gates_backward};
-use crate::predict::fmp::config::{COORDS, DYNAMICS, ModelKind};
+use crate::predict::fmp::config::ModelKind;
 use crate::predict::fmp::fast_math;
 use crate::predict::fmp::masks::McMasks;
 
@@ -64,7 +64,8 @@ pub struct FmpGradients {
 }
 
 /// A training batch in the network's working frame: observed `[rows, T,
-/// 51]` and future `[rows, F, 51]`, with a mask row per window.
+/// C]` and future `[rows, F, C]` (C coordinates a frame), with a mask row
+/// per window.
 #[derive(Clone, Copy, Debug)]
 pub struct TrainBatch<'a> {
     /// Windows.
@@ -89,16 +90,17 @@ impl NativeNet {
         let rows = batch.rows;
         assert_eq!(batch.masks.batch, rows, "a mask row per window");
         assert!(rows > 0, "an empty batch");
-        let t = batch.observed.len() / (rows * COORDS);
-        let frames = batch.future.len() / (rows * COORDS);
-        assert_eq!(batch.observed.len(), rows * t * COORDS);
-        assert_eq!(batch.future.len(), rows * frames * COORDS);
-        let scale = 1.0 / (rows * frames * COORDS) as f32;
+        let nc = self.coords;
+        let t = batch.observed.len() / (rows * nc);
+        let frames = batch.future.len() / (rows * nc);
+        assert_eq!(batch.observed.len(), rows * t * nc);
+        assert_eq!(batch.future.len(), rows * frames * nc);
+        let scale = 1.0 / (rows * frames * nc) as f32;
         let chunk = |start: usize| {
             let end = (start + CHUNK_ROWS).min(rows);
             self.chunk_gradients(
-                &batch.observed[start * t * COORDS..end * t * COORDS],
-                &batch.future[start * frames * COORDS..end * frames * COORDS],
+                &batch.observed[start * t * nc..end * t * nc],
+                &batch.future[start * frames * nc..end * frames * nc],
                 &batch.masks.rows(start..end),
                 beta as f32,
                 scale,
@@ -133,13 +135,14 @@ impl NativeNet {
         let m = masks.batch;
         let hs = self.hidden;
         let g3 = 3 * hs;
-        let t = observed.len() / (m * COORDS);
-        let frames = future.len() / (m * COORDS);
+        let (nc, nd) = (self.coords, 3 * self.coords);
+        let t = observed.len() / (m * nc);
+        let frames = future.len() / (m * nc);
         let steps = t - 2;
         let enc_steps = steps - 1;
         let dec = self.decoder.as_ref().expect("the FMP has a decoder");
         let enc = &self.encoder;
-        let obs = |r: usize| &observed[r * t * COORDS..(r + 1) * t * COORDS];
+        let obs = |r: usize| &observed[r * t * nc..(r + 1) * t * nc];
         let feats: Vec<Vec<f32>> = (0..m).map(|r| self.dynamics(obs(r))).collect();
 
         // Forward, keeping each step's state, masked state, recurrent
@@ -171,18 +174,18 @@ impl NativeNet {
         }
         let mut d = self.decoder_start(
             obs,
-            |r| &feats[r][(steps - 1) * DYNAMICS..steps * DYNAMICS],
+            |r| &feats[r][(steps - 1) * nd..steps * nd],
             masks,
             frames,
         );
         let dec_h = self.use_h_masks.then_some(&masks.dec_h[..]);
-        let mut x_dec = vec![0.0f32; frames * m * DYNAMICS]; // each frame's input
+        let mut x_dec = vec![0.0f32; frames * m * nd]; // each frame's input
         let mut head_in = vec![0.0f32; frames * m * hs];
-        let mut head_out = vec![0.0f32; frames * m * 2 * COORDS];
+        let mut head_out = vec![0.0f32; frames * m * 2 * nc];
         let mut gi = vec![0.0f32; m * g3];
         for k in 0..frames {
             let s = enc_steps + k;
-            x_dec[k * m * DYNAMICS..(k + 1) * m * DYNAMICS].copy_from_slice(&d.input);
+            x_dec[k * m * nd..(k + 1) * m * nd].copy_from_slice(&d.input);
             dec.ih.forward(&d.input, m, &mut gi);
             h_in[s * m * hs..(s + 1) * m * hs].copy_from_slice(&h);
             dec.step(
@@ -204,7 +207,7 @@ impl NativeNet {
             } else {
                 ho.copy_from_slice(&h);
             }
-            let out = &mut head_out[k * m * 2 * COORDS..(k + 1) * m * 2 * COORDS];
+            let out = &mut head_out[k * m * 2 * nc..(k + 1) * m * 2 * nc];
             self.head.forward(ho, m, out);
             self.integrate(out, k, &mut d, masks);
         }
@@ -213,14 +216,13 @@ impl NativeNet {
         // The loss and its gradients with respect to each frame's mean and
         // the head's raw σ output.
         let mut loss = 0.0f64;
-        let mut g_mean = vec![0.0f32; m * frames * COORDS];
-        let mut g_raw_sigma = vec![0.0f32; m * frames * COORDS];
+        let mut g_mean = vec![0.0f32; m * frames * nc];
+        let mut g_raw_sigma = vec![0.0f32; m * frames * nc];
         for r in 0..m {
             for k in 0..frames {
-                let base = (r * frames + k) * COORDS;
-                let raw =
-                    &head_out[(k * m + r) * 2 * COORDS + COORDS..(k * m + r + 1) * 2 * COORDS];
-                for c in 0..COORDS {
+                let base = (r * frames + k) * nc;
+                let raw = &head_out[(k * m + r) * 2 * nc + nc..(k * m + r + 1) * 2 * nc];
+                for c in 0..nc {
                     let (x, s, y) = (mean[base + c], sigma[base + c], future[base + c]);
                     let w = if beta > 0.0 { s.powf(2.0 * beta) } else { 1.0 };
                     let d = y - x;
@@ -244,40 +246,37 @@ impl NativeNet {
         ];
         let mut dgi_all = vec![0.0f32; all_steps * m * g3];
         let mut dgh_all = vec![0.0f32; all_steps * m * g3];
-        let mut d_out = vec![0.0f32; frames * m * 2 * COORDS];
+        let mut d_out = vec![0.0f32; frames * m * 2 * nc];
         let mut dh = vec![0.0f32; m * hs];
         let mut dtmp = vec![0.0f32; m * hs];
-        let mut g_x_next = vec![0.0f32; m * COORDS];
-        let mut g_a_next = vec![0.0f32; m * COORDS];
-        let mut d_input = vec![0.0f32; m * DYNAMICS]; // gradient of input k + 1
+        let mut g_x_next = vec![0.0f32; m * nc];
+        let mut g_a_next = vec![0.0f32; m * nc];
+        let mut d_input = vec![0.0f32; m * nd]; // gradient of input k + 1
         for k in (0..frames).rev() {
             let s = enc_steps + k;
             for r in 0..m {
-                let base = (r * frames + k) * COORDS;
-                let di = &d_input[r * DYNAMICS..(r + 1) * DYNAMICS];
-                let mask = &masks.dec_in[r * DYNAMICS..(r + 1) * DYNAMICS];
+                let base = (r * frames + k) * nc;
+                let di = &d_input[r * nd..(r + 1) * nd];
+                let mask = &masks.dec_in[r * nd..(r + 1) * nd];
                 let feature = |i: usize| {
                     let g = di[i] * self.inv_std[i];
                     if self.use_in_masks { g * mask[i] } else { g }
                 };
-                let o = &mut d_out[(k * m + r) * 2 * COORDS..(k * m + r + 1) * 2 * COORDS];
-                for c in 0..COORDS {
-                    let gx = g_mean[base + c] + feature(c) + g_x_next[r * COORDS + c];
-                    let ga = feature(2 * COORDS + c);
-                    let gv = feature(COORDS + c) + gx + ga - g_a_next[r * COORDS + c];
-                    g_x_next[r * COORDS + c] = gx;
-                    g_a_next[r * COORDS + c] = ga;
+                let o = &mut d_out[(k * m + r) * 2 * nc..(k * m + r + 1) * 2 * nc];
+                for c in 0..nc {
+                    let gx = g_mean[base + c] + feature(c) + g_x_next[r * nc + c];
+                    let ga = feature(2 * nc + c);
+                    let gv = feature(nc + c) + gx + ga - g_a_next[r * nc + c];
+                    g_x_next[r * nc + c] = gx;
+                    g_a_next[r * nc + c] = ga;
                     o[c] = gv * self.v_std[c];
-                    o[COORDS + c] = g_raw_sigma[base + c];
+                    o[nc + c] = g_raw_sigma[base + c];
                 }
             }
             // Through the head into h, then through the decoder's step.
             dtmp.fill(0.0);
-            self.head.backward_input(
-                &d_out[k * m * 2 * COORDS..(k + 1) * m * 2 * COORDS],
-                m,
-                &mut dtmp,
-            );
+            self.head
+                .backward_input(&d_out[k * m * 2 * nc..(k + 1) * m * 2 * nc], m, &mut dtmp);
             add_masked(&mut dh, &dtmp, self.use_h_masks.then_some(&masks.out[..]));
             self.step_backward(
                 dec,

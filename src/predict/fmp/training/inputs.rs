@@ -29,8 +29,13 @@ impl TrainingData {
     ) -> Result<TrainingData, TrainError> {
         let net_cfg = &config.net;
         let length = net_cfg.observed + net_cfg.predicted;
-        let (train_seqs, mut missing) =
-            load_sequences(source, &config.subjects, &config.actions, net_cfg.frame)?;
+        let (train_seqs, mut missing) = load_sequences(
+            source,
+            &config.subjects,
+            &config.actions,
+            net_cfg.frame,
+            net_cfg.joints,
+        )?;
         let train_refs = windows(&train_seqs, length, config.stride);
         if train_refs.is_empty() {
             return Err(TrainError::Config(format!(
@@ -45,6 +50,7 @@ impl TrainingData {
             std::slice::from_ref(&config.val_subject),
             &config.actions,
             net_cfg.frame,
+            net_cfg.joints,
         )?;
         missing.extend(val_missing);
         let val_refs = evenly_spaced(windows(&val_seqs, length, 5), config.val_windows);

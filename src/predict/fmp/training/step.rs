@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use super::Backend;
 use super::TrainConfig;
 use crate::predict::fmp::config::ModelKind;
-use crate::predict::fmp::config::{COORDS, NetConfig};
+use crate::predict::fmp::config::NetConfig;
 use crate::predict::fmp::data::Batch;
 use crate::predict::fmp::masks::{McMasks, sample_seed};
 use crate::predict::fmp::model::NormStats;
@@ -76,14 +76,20 @@ impl TrainEngine {
     }
 }
 
-/// Builds tensors for a batch: observed `[B, O, 51]` and future `[B, P, 51]`.
+/// Builds tensors for a batch: observed `[B, O, C]` and future `[B, P, C]`.
 pub fn batch_tensors(b: &Batch, config: &NetConfig, device: &Device) -> (Tensor<3>, Tensor<3>) {
     let obs = Tensor::<3>::from_data(
-        TensorData::new(b.observed.clone(), [b.size, config.observed, COORDS]),
+        TensorData::new(
+            b.observed.clone(),
+            [b.size, config.observed, config.coords()],
+        ),
         device,
     );
     let fut = Tensor::<3>::from_data(
-        TensorData::new(b.future.clone(), [b.size, config.predicted, COORDS]),
+        TensorData::new(
+            b.future.clone(),
+            [b.size, config.predicted, config.coords()],
+        ),
         device,
     );
     (obs, fut)

@@ -5,7 +5,7 @@ use burn::prelude::*;
 
 use super::augment::NoiseAugmentation;
 use super::step::batch_tensors;
-use crate::predict::fmp::config::{COORDS, ModelKind, NetConfig};
+use crate::predict::fmp::config::{ModelKind, NetConfig};
 use crate::predict::fmp::data::{Batch, Sequence, WindowRef, batch};
 use crate::predict::fmp::masks::{McMasks, sample_seed};
 use crate::predict::fmp::model::NormStats;
@@ -66,23 +66,24 @@ pub fn validate(
         // The plain Eq. 3 whatever β trained the model: comparable across runs.
         loss_sum += loss(out, fut, 0.0).into_scalar::<f32>() as f64 * b.size as f64;
         n += b.size;
+        let nc = config.coords();
         for w in 0..b.size {
             for (t, slot) in err_frame.iter_mut().enumerate() {
                 let mut e = 0.0;
-                for j in 0..COORDS / 3 {
+                for j in 0..nc / 3 {
                     let mut d2 = 0.0;
                     for c in 0..3 {
-                        let k = t * COORDS + 3 * j + c;
+                        let k = t * nc + 3 * j + c;
                         let m: f64 = (0..samples)
-                            .map(|s| mean[((s * b.size) + w) * p * COORDS + k] as f64)
+                            .map(|s| mean[((s * b.size) + w) * p * nc + k] as f64)
                             .sum::<f64>()
                             / samples as f64;
-                        let truth = b.future[w * p * COORDS + k] as f64;
+                        let truth = b.future[w * p * nc + k] as f64;
                         d2 += (m - truth).powi(2);
                     }
                     e += d2.sqrt();
                 }
-                *slot += e / (COORDS / 3) as f64;
+                *slot += e / (nc / 3) as f64;
             }
         }
     }
