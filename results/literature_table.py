@@ -28,6 +28,10 @@ OURS = [
     ("FMP h192, 64-sample mean (models/fmp-local-h192)", "fmp-local-h192"),
     ("FMP h192 + UMD (accepted windows)", "fmp-local-h192-umd"),
     ("FMP h192 + UMD + OMS", "fmp-local-h192-umd-oms"),
+    ("Seq2Seq, 22 joints (models/seq2seq-local-j22)", "seq2seq-local-j22"),
+    ("FMP, 22 joints, 64-sample mean (models/fmp-local-j22)", "fmp-local-j22"),
+    ("FMP 22 joints + UMD (accepted windows)", "fmp-local-j22-umd"),
+    ("FMP 22 joints + UMD + OMS", "fmp-local-j22-umd-oms"),
 ]
 
 
@@ -41,11 +45,11 @@ def ratios(values, base):
 
 def main():
     folder, subject = sys.argv[1], sys.argv[2]
+    # A folder holds the rows of one joint averaging; absent rows are skipped.
     rows = {}
     for label, key in OURS:
         path = os.path.join(folder, f"{subject}-{key}.json")
         if not os.path.exists(path):
-            print(f"missing: {path}", file=sys.stderr)
             continue
         with open(path) as f:
             d = json.load(f)
@@ -65,6 +69,9 @@ def main():
     for label, d in rows.items():
         if d["horizons_ms"] != horizons:
             sys.exit(f"{label}: horizons differ")
+        if (d["joints"], d["protocol"], d["frame"], d["subject"]) != (
+                zv["joints"], zv["protocol"], zv["frame"], zv["subject"]):
+            sys.exit(f"{label}: joints, protocol, frame or subject differ from zero-velocity's")
         mm = [1000 * v for v in d["mean"]]
         extra = ""
         if "rejection_rate" in d:

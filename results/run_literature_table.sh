@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # The literature's benchmark on S11 (issue 15): mao256 windows,
 # root-relative (local frame), at 80/160/320/400/560/1000 ms, for the
-# baselines and the local-frame models; then the table with ratios to S11's
+# baselines and the local-frame models; then the tables with ratios to S11's
 # own zero-velocity (results/literature_table.py). Needs Human3.6M and
-# models/*-local (and models/fmp-local-h192 where it is). The shipped networks predict the 17-joint set, so every row
-# is averaged over those 17 joints (eval refuses a 17-joint model the
-# literature's 32-joint averaging); the baselines' 32-joint figures go
-# beside them (results/literature/s11-*.json) to show what the joint set moves.
+# models/*-local (and models/fmp-local-h192, models/*-local-j22 where they
+# are). Two tables: the 17-joint models averaged over their 17 joints
+# (results/literature/j17/), and the 22-joint models averaged over the 32
+# joints as the published figures are (results/literature/j32/: eval
+# completes a 22-joint prediction to the 32, duplicates from their twins
+# and static joints from the truth).
 # Usage: results/run_literature_table.sh [BIN]
 set -euo pipefail
 B=${1:-target/release/safehri}
@@ -15,8 +17,11 @@ mkdir -p "$D"
 base=(--protocol mao256 --frame local --horizons-ms 80,160,320,400,560,1000 --subject "${SUBJECT:-S11}")
 common=("${base[@]}" --joints 17)
 s=${SUBJECT:-S11}; s=${s,,}
+D32=results/literature/j32
+mkdir -p "$D32"
+j32=("${base[@]}" --joints 32)
 for b in zero-velocity constant-velocity; do
-  "$B" eval --predictor $b "${base[@]}" --joints 32 --json "results/literature/$s-$b.json"
+  "$B" eval --predictor $b "${j32[@]}" --json "$D32/$s-$b.json"
 done
 "$B" eval --predictor zero-velocity "${common[@]}" --json "$D/$s-zero-velocity.json"
 "$B" eval --predictor constant-velocity "${common[@]}" --json "$D/$s-constant-velocity.json"
@@ -32,3 +37,15 @@ if [ -d models/fmp-local-h192 ]; then
 fi
 python3 results/literature_table.py "$D" "$s" > "$D/$s-table.md"
 cat "$D/$s-table.md"
+# The 22-joint models (results/run_j22_models.sh), scored over the 32. Their
+# UMD is calibrated with the global reduction (the 22-joint set has no root).
+if [ -d models/seq2seq-local-j22 ]; then
+  "$B" eval --predictor models/seq2seq-local-j22 "${j32[@]}" --json "$D32/$s-seq2seq-local-j22.json"
+fi
+if [ -d models/fmp-local-j22 ]; then
+  "$B" eval --predictor models/fmp-local-j22 "${j32[@]}" --json "$D32/$s-fmp-local-j22.json"
+  "$B" eval --predictor models/fmp-local-j22 --umd "${j32[@]}" --json "$D32/$s-fmp-local-j22-umd.json"
+  "$B" eval --predictor models/fmp-local-j22 --umd --oms "${j32[@]}" --json "$D32/$s-fmp-local-j22-umd-oms.json"
+fi
+python3 results/literature_table.py "$D32" "$s" > "$D32/$s-table.md"
+cat "$D32/$s-table.md"

@@ -7,7 +7,7 @@ use safehri::motion::synth::SyntheticSet;
 use safehri::motion::{FrameConvention, JointSet, MotionSource};
 use safehri::predict::eval::{EvalConfig, evaluate};
 use safehri::predict::fmp::config::{ModelKind, NetConfig};
-use safehri::predict::fmp::training::{TrainConfig, train};
+use safehri::predict::fmp::training::train;
 use safehri::predict::uq_eval::{CollectConfig, collect};
 use safehri::predict::{PredictRequest, Predictor};
 
@@ -26,22 +26,9 @@ fn a_22_joint_model_must_be_root_relative() {
 
 /// A tiny root-relative 22-joint FMP trained on the synthetic set.
 fn tiny_j22(dir: &std::path::Path) -> safehri::predict::fmp::LearnedPredictor {
-    let mut net = NetConfig::new(ModelKind::Fmp, 16);
-    net.observed = 12;
-    net.predicted = 6;
-    net.frame = FrameConvention::Local;
-    net.joints = JointSet::J22;
-    let mut c = TrainConfig::new(net, dir.into());
-    c.subjects = vec!["S1".into()];
-    c.actions = vec!["synth-walking".into()];
-    c.batch = 8;
-    c.steps = 3;
-    c.stride = 25;
-    c.val_every = 3;
-    c.val_windows = 8;
-    c.val_samples = 2;
-    c.checkpoint_every = 3;
-    c.progress = false;
+    let mut c = super::predict_training::tiny(ModelKind::Fmp, dir.into());
+    c.net.frame = FrameConvention::Local;
+    c.net.joints = JointSet::J22;
     train(&SyntheticSet, &c).unwrap();
     safehri::predict::registry::load_learned(dir).unwrap()
 }

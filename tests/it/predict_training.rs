@@ -11,7 +11,8 @@ use safehri::predict::fmp::masks::McMasks;
 use safehri::predict::fmp::training::{TrainConfig, TrainEngine, optimizer, train, train_step};
 use safehri::predict::model_file;
 
-fn tiny(kind: ModelKind, out: std::path::PathBuf) -> TrainConfig {
+/// A tiny training run on the synthetic set (a few steps of 8 windows).
+pub fn tiny(kind: ModelKind, out: std::path::PathBuf) -> TrainConfig {
     let mut net = NetConfig::new(kind, 16);
     net.observed = 12;
     net.predicted = 6;
