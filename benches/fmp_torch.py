@@ -118,6 +118,8 @@ def load_safehri(path):
     net_cfg = w["net"]
     if net_cfg["kind"] != "fmp":
         raise SystemExit(f"{path}: a {net_cfg['kind']} model; only the FMP has a PyTorch twin here")
+    if net_cfg.get("velocity", "absolute") != "absolute":
+        raise SystemExit(f"{path}: a {net_cfg['velocity']} velocity head; the PyTorch twin has the absolute one")
     if net_cfg.get("joints", "J17") != "J17":
         raise SystemExit(f"{path}: a {net_cfg['joints'][1:]}-joint model; the PyTorch twin and the ONNX contract are the 17-joint set")
     net = Fmp(net_cfg["hidden"], net_cfg["sigma_scale"], net_cfg["sigma_min"])

@@ -37,6 +37,11 @@ pub struct TrainArgs {
     /// 32 with --joints 32).
     #[arg(long, default_value = "17")]
     pub joints: JointSet,
+    /// What the FMP's head gives a frame: its velocity (absolute, the
+    /// paper's) or the change of the previous velocity (residual: constant
+    /// velocity as the decoder's prior).
+    #[arg(long, default_value = "absolute")]
+    pub velocity: safehri::predict::fmp::config::VelocityHead,
     /// Training subjects.
     #[arg(long, value_delimiter = ',', default_value = "S1,S6,S7,S8,S9")]
     pub subjects: Vec<String>,
@@ -166,6 +171,7 @@ pub fn train(args: TrainArgs) -> Result<()> {
     net.frame = args.frame;
     net.yaw_align = !args.no_yaw_align;
     net.joints = args.joints;
+    net.velocity = args.velocity;
     net.validate()
         .map_err(|e| anyhow::anyhow!("model options: {e}"))?;
     let mut cfg = TrainConfig::new(net, args.out.clone());

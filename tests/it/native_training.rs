@@ -6,7 +6,7 @@ use burn::prelude::*;
 use safehri::motion::synth::SyntheticSet;
 use safehri::motion::{FrameConvention, JointSet};
 use safehri::predict::fmp::Net;
-use safehri::predict::fmp::config::{ModelKind, NetConfig};
+use safehri::predict::fmp::config::{ModelKind, NetConfig, VelocityHead};
 use safehri::predict::fmp::data::{Batch, batch, load_sequences, norm_stats, windows};
 use safehri::predict::fmp::masks::McMasks;
 use safehri::predict::fmp::model::NormStats;
@@ -65,13 +65,18 @@ fn native_gradients(
 
 #[test]
 fn native_gradients_equal_burns_autodiff() {
-    for joints in [JointSet::J17, JointSet::J22] {
-        gradients_equal_burns(joints);
+    for (joints, velocity) in [
+        (JointSet::J17, VelocityHead::Absolute),
+        (JointSet::J22, VelocityHead::Absolute),
+        (JointSet::J17, VelocityHead::Residual),
+    ] {
+        gradients_equal_burns(joints, velocity);
     }
 }
 
-fn gradients_equal_burns(joints: JointSet) {
-    let (cfg, b, norm) = setup_joints(40, joints);
+fn gradients_equal_burns(joints: JointSet, velocity: VelocityHead) {
+    let (mut cfg, b, norm) = setup_joints(40, joints);
+    cfg.velocity = velocity;
     assert_eq!(b.observed.len(), 40 * 12 * 3 * joints.len());
     let device = Device::flex().autodiff();
     let net = Net::new(&cfg, 3, &device);
@@ -91,7 +96,7 @@ fn gradients_equal_burns(joints: JointSet) {
         let native = native_gradients(&net, &cfg, &b, &masks, &norm, beta);
         assert!(
             (native.loss - burn_loss).abs() < 1e-4 * burn_loss.abs().max(1.0),
-            "{joints} joints, β {beta}: loss {} against burn's {burn_loss}",
+            "{joints} joints, {velocity} head, β {beta}: loss {} against burn's {burn_loss}",
             native.loss
         );
         let layers = [
@@ -132,7 +137,7 @@ fn gradients_equal_burns(joints: JointSet) {
                 let scale = want.iter().fold(0.0f32, |a, v| a.max(v.abs()));
                 assert!(
                     scale > 0.0,
-                    "{joints} joints, β {beta}: {name}.{what} has a zero gradient"
+                    "{joints} joints, {velocity} head, β {beta}: {name}.{what} has a zero gradient"
                 );
                 let worst = got
                     .iter()
@@ -140,7 +145,7 @@ fn gradients_equal_burns(joints: JointSet) {
                     .fold(0.0f32, |a, (g, w)| a.max((g - w).abs()));
                 assert!(
                     worst <= 1e-3 * scale,
-                    "{joints} joints, β {beta}: {name}.{what}: largest difference {worst} against a largest gradient {scale}"
+                    "{joints} joints, {velocity} head, β {beta}: {name}.{what}: largest difference {worst} against a largest gradient {scale}"
                 );
             }
         }

@@ -225,16 +225,21 @@ fn bad_observations_are_errors_not_panics() {
 #[test]
 fn native_inference_equals_the_burn_forward() {
     // The hand-written path and burn's forward, same weights, same masks,
-    // on both joint sets a model may have.
-    for (kind, joints) in [
-        (ModelKind::Fmp, JointSet::J17),
-        (ModelKind::Seq2Seq, JointSet::J17),
-        (ModelKind::Fmp, JointSet::J22),
-        (ModelKind::Seq2Seq, JointSet::J22),
+    // on both joint sets a model may have and with either velocity head.
+    for (kind, joints, residual) in [
+        (ModelKind::Fmp, JointSet::J17, false),
+        (ModelKind::Seq2Seq, JointSet::J17, false),
+        (ModelKind::Fmp, JointSet::J22, false),
+        (ModelKind::Seq2Seq, JointSet::J22, false),
+        (ModelKind::Fmp, JointSet::J17, true),
     ] {
         let mut p = random_predictor(kind, 24, Backend::Flex).unwrap();
         let mut meta = p.meta().clone();
         let mut net = p.net().expect("a burn model").clone();
+        if residual {
+            meta.net.velocity = safehri::predict::fmp::config::VelocityHead::Residual;
+            net = Net::new(&meta.net, 5, &Device::flex());
+        }
         if joints == JointSet::J22 {
             meta.net.joints = joints;
             meta.net.frame = safehri::motion::FrameConvention::Local;
@@ -280,7 +285,7 @@ fn native_inference_equals_the_burn_forward() {
             .fold(0.0f32, f32::max);
         assert!(
             max_diff < 1e-4,
-            "{kind}, {joints} joints: means differ by {max_diff} m"
+            "{kind}, {joints} joints, residual {residual}: means differ by {max_diff} m"
         );
         assert_eq!(sb.len(), sn.len());
         let max_sigma = sb
@@ -290,8 +295,21 @@ fn native_inference_equals_the_burn_forward() {
             .fold(0.0f32, f32::max);
         assert!(
             max_sigma < 1e-5,
-            "{kind}, {joints} joints: σ differ by {max_sigma} m"
+            "{kind}, {joints} joints, residual {residual}: σ differ by {max_sigma} m"
         );
         assert!(mb.iter().any(|&v| v.abs() > 0.1), "a non-trivial output");
     }
+}
+
+#[test]
+fn a_residual_velocity_head_is_the_fmps_alone() {
+    use safehri::predict::fmp::config::VelocityHead;
+    let mut c = NetConfig::new(ModelKind::Seq2Seq, 16);
+    c.velocity = VelocityHead::Residual;
+    let e = c.validate().unwrap_err();
+    assert!(e.contains("residual") && e.contains("seq2seq"), "{e}");
+    c.kind = ModelKind::Fmp;
+    c.validate().unwrap();
+    assert_eq!("residual".parse::<VelocityHead>(), Ok(VelocityHead::Residual));
+    assert!("relative".parse::<VelocityHead>().is_err());
 }

@@ -47,6 +47,42 @@ impl std::str::FromStr for ModelKind {
     }
 }
 
+/// What the FMP's head gives for each predicted frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VelocityHead {
+    /// The frame's velocity (normalised by the velocity statistics): the
+    /// paper's decoder, and every shipped model's.
+    #[default]
+    Absolute,
+    /// The change of the previous frame's velocity (normalised by the
+    /// acceleration statistics): carrying the last velocity on, constant
+    /// velocity, is the decoder's starting point.
+    Residual,
+}
+
+impl std::fmt::Display for VelocityHead {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            VelocityHead::Absolute => "absolute",
+            VelocityHead::Residual => "residual",
+        })
+    }
+}
+
+impl std::str::FromStr for VelocityHead {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "absolute" => Ok(VelocityHead::Absolute),
+            "residual" => Ok(VelocityHead::Residual),
+            other => Err(format!(
+                "unknown velocity head '{other}': expected absolute or residual"
+            )),
+        }
+    }
+}
+
 /// Architecture and frame of a learned predictor; stored in its metadata.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NetConfig {
@@ -78,6 +114,10 @@ pub struct NetConfig {
     /// or hips to anchor a global window on).
     #[serde(default = "default_joints")]
     pub joints: JointSet,
+    /// What the FMP's head gives for each frame (metadata written before
+    /// this field reads as `absolute`).
+    #[serde(default)]
+    pub velocity: VelocityHead,
 }
 
 fn default_joints() -> JointSet {
@@ -102,6 +142,7 @@ impl NetConfig {
             sigma_scale: 0.05,
             sigma_min: 1e-3,
             joints: JointSet::J17,
+            velocity: VelocityHead::Absolute,
         }
     }
 
@@ -126,6 +167,12 @@ impl NetConfig {
         }
         if !(self.sigma_scale > 0.0 && self.sigma_min > 0.0) {
             return Err("sigma_scale and sigma_min must be positive".into());
+        }
+        if self.velocity == VelocityHead::Residual && self.kind != ModelKind::Fmp {
+            return Err(format!(
+                "velocity = residual is the FMP's head; {} has its own",
+                self.kind
+            ));
         }
         match self.joints {
             JointSet::J17 => {}

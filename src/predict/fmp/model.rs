@@ -137,6 +137,7 @@ impl NormStats {
             in_inv_std: row(&inv[..features]),
             v_mean: row(&self.mean[c..2 * c]),
             v_std: row(&self.std[c..2 * c]),
+            a_std: row(&self.std[2 * c..3 * c]),
         }
     }
 }
@@ -153,6 +154,9 @@ pub struct NormTensors {
     pub v_mean: Tensor<2>,
     /// Velocity stds `[1, C]`.
     pub v_std: Tensor<2>,
+    /// Acceleration stds `[1, C]`: a residual head's output is
+    /// de-normalised with them.
+    pub a_std: Tensor<2>,
 }
 
 impl NormTensors {
@@ -202,6 +206,10 @@ pub struct FmpNet {
     /// Smallest σ, metres.
     #[module(skip)]
     pub sigma_min: f64,
+    /// Whether the head gives a change of the previous velocity
+    /// ([`super::config::VelocityHead::Residual`]).
+    #[module(skip)]
+    pub residual_velocity: bool,
 }
 
 impl FmpNet {
@@ -221,6 +229,7 @@ impl FmpNet {
             head,
             sigma_scale: config.sigma_scale,
             sigma_min: config.sigma_min,
+            residual_velocity: config.velocity == super::config::VelocityHead::Residual,
         }
     }
 
@@ -265,7 +274,12 @@ impl FmpNet {
             let gi = self.decoder.ih.forward(input);
             h = self.decoder.step(gi, h, &masks.dec_h);
             let out = self.head.forward(apply(h.clone(), &masks.out));
-            let v = out.clone().narrow(1, 0, coords) * norm.v_std.clone() + norm.v_mean.clone();
+            let o_v = out.clone().narrow(1, 0, coords);
+            let v = if self.residual_velocity {
+                o_v * norm.a_std.clone() + v_prev.clone()
+            } else {
+                o_v * norm.v_std.clone() + norm.v_mean.clone()
+            };
             let sigma =
                 softplus(out.narrow(1, coords, coords), 1.0) * self.sigma_scale + self.sigma_min;
             let x = x_prev + v.clone();

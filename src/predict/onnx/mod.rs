@@ -367,6 +367,7 @@ impl OnnxNet {
             sigma_scale: 1.0,
             sigma_min: 1e-6,
             joints: crate::motion::JointSet::J17,
+            velocity: Default::default(),
         };
         let norm = NormStats::identity(&net);
         Ok(ModelMeta {

@@ -101,6 +101,10 @@ pub struct NativeNet {
     inv_std: Vec<f32>,
     v_mean: Vec<f32>,
     v_std: Vec<f32>,
+    /// Acceleration stds: the residual head's scale.
+    a_std: Vec<f32>,
+    /// The head gives a change of the previous velocity.
+    residual_velocity: bool,
     sigma_scale: f32,
     sigma_min: f32,
     use_in_masks: bool,
@@ -159,6 +163,8 @@ impl NativeNet {
             inv_std: norm.std[..features].iter().map(|s| 1.0 / s).collect(),
             v_mean: norm.mean[c..2 * c].to_vec(),
             v_std: norm.std[c..2 * c].to_vec(),
+            a_std: norm.std[2 * c..3 * c].to_vec(),
+            residual_velocity: config.velocity == super::config::VelocityHead::Residual,
             sigma_scale: config.sigma_scale as f32,
             sigma_min: config.sigma_min as f32,
             use_in_masks: config.kind == ModelKind::Fmp && config.p_input > 0.0,
@@ -308,10 +314,16 @@ impl NativeNet {
         let mean: &mut [f32; C] = mean.try_into().expect("width");
         let sigma: &mut [f32; C] = sigma.try_into().expect("width");
         let input: &mut [f32; D] = input.try_into().expect("width");
-        let v_std: &[f32; C] = self.v_std[..].try_into().expect("width");
-        let v_mean: &[f32; C] = self.v_mean[..].try_into().expect("width");
+        // v = o · scale + base: the velocity's statistics, or (residual) the
+        // acceleration's std and the previous velocity.
+        let (scale, base): (&[f32; C], [f32; C]) = if self.residual_velocity {
+            (self.a_std[..].try_into().expect("width"), *v_prev)
+        } else {
+            let v_mean: &[f32; C] = self.v_mean[..].try_into().expect("width");
+            (self.v_std[..].try_into().expect("width"), *v_mean)
+        };
         for c in 0..C {
-            let v = o_v[c] * v_std[c] + v_mean[c];
+            let v = o_v[c] * scale[c] + base[c];
             let x = x_prev[c] + v;
             let a = v - v_prev[c];
             mean[c] = x;

@@ -251,6 +251,14 @@ impl NativeNet {
         let mut dtmp = vec![0.0f32; m * hs];
         let mut g_x_next = vec![0.0f32; m * nc];
         let mut g_a_next = vec![0.0f32; m * nc];
+        // Residual head: v_{k+1} = v_k + ·, so frame k + 1's velocity gradient
+        // flows into frame k's.
+        let mut g_v_next = vec![0.0f32; m * nc];
+        let v_scale = if self.residual_velocity {
+            &self.a_std
+        } else {
+            &self.v_std
+        };
         let mut d_input = vec![0.0f32; m * nd]; // gradient of input k + 1
         for k in (0..frames).rev() {
             let s = enc_steps + k;
@@ -266,10 +274,14 @@ impl NativeNet {
                 for c in 0..nc {
                     let gx = g_mean[base + c] + feature(c) + g_x_next[r * nc + c];
                     let ga = feature(2 * nc + c);
-                    let gv = feature(nc + c) + gx + ga - g_a_next[r * nc + c];
+                    let mut gv = feature(nc + c) + gx + ga - g_a_next[r * nc + c];
+                    if self.residual_velocity {
+                        gv += g_v_next[r * nc + c];
+                        g_v_next[r * nc + c] = gv;
+                    }
                     g_x_next[r * nc + c] = gx;
                     g_a_next[r * nc + c] = ga;
-                    o[c] = gv * self.v_std[c];
+                    o[c] = gv * v_scale[c];
                     o[nc + c] = g_raw_sigma[base + c];
                 }
             }
