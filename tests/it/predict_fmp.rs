@@ -310,6 +310,9 @@ fn a_residual_velocity_head_is_the_fmps_alone() {
     assert!(e.contains("residual") && e.contains("seq2seq"), "{e}");
     c.kind = ModelKind::Fmp;
     c.validate().unwrap();
-    assert_eq!("residual".parse::<VelocityHead>(), Ok(VelocityHead::Residual));
+    assert_eq!(
+        "residual".parse::<VelocityHead>(),
+        Ok(VelocityHead::Residual)
+    );
     assert!("relative".parse::<VelocityHead>().is_err());
 }
