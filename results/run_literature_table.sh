@@ -20,21 +20,24 @@ s=${SUBJECT:-S11}; s=${s,,}
 D32=results/literature/j32
 mkdir -p "$D32"
 j32=("${base[@]}" --joints 32)
+# A learned FMP's three rows (mean, + UMD, + UMD + OMS) into folder $2,
+# with the eval options after it; skipped when the model is not there.
+fmp_rows() {
+  local m=$1 d=$2; shift 2
+  [ -d "models/$m" ] || return 0
+  "$B" eval --predictor "models/$m" "$@" --json "$d/$s-$m.json"
+  "$B" eval --predictor "models/$m" --umd "$@" --json "$d/$s-$m-umd.json"
+  "$B" eval --predictor "models/$m" --umd --oms "$@" --json "$d/$s-$m-umd-oms.json"
+}
 for b in zero-velocity constant-velocity; do
   "$B" eval --predictor $b "${j32[@]}" --json "$D32/$s-$b.json"
 done
 "$B" eval --predictor zero-velocity "${common[@]}" --json "$D/$s-zero-velocity.json"
 "$B" eval --predictor constant-velocity "${common[@]}" --json "$D/$s-constant-velocity.json"
 "$B" eval --predictor models/seq2seq-local "${common[@]}" --json "$D/$s-seq2seq-local.json"
-"$B" eval --predictor models/fmp-local "${common[@]}" --json "$D/$s-fmp-local.json"
-"$B" eval --predictor models/fmp-local --umd "${common[@]}" --json "$D/$s-fmp-local-umd.json"
-"$B" eval --predictor models/fmp-local --umd --oms "${common[@]}" --json "$D/$s-fmp-local-umd-oms.json"
+fmp_rows fmp-local "$D" "${common[@]}"
 # The larger model of item 4 (hidden 192, the same step budget).
-if [ -d models/fmp-local-h192 ]; then
-  "$B" eval --predictor models/fmp-local-h192 "${common[@]}" --json "$D/$s-fmp-local-h192.json"
-  "$B" eval --predictor models/fmp-local-h192 --umd "${common[@]}" --json "$D/$s-fmp-local-h192-umd.json"
-  "$B" eval --predictor models/fmp-local-h192 --umd --oms "${common[@]}" --json "$D/$s-fmp-local-h192-umd-oms.json"
-fi
+fmp_rows fmp-local-h192 "$D" "${common[@]}"
 python3 results/literature_table.py "$D" "$s" > "$D/$s-table.md"
 cat "$D/$s-table.md"
 # The 22-joint models (results/run_j22_models.sh), scored over the 32. Their
@@ -42,10 +45,6 @@ cat "$D/$s-table.md"
 if [ -d models/seq2seq-local-j22 ]; then
   "$B" eval --predictor models/seq2seq-local-j22 "${j32[@]}" --json "$D32/$s-seq2seq-local-j22.json"
 fi
-if [ -d models/fmp-local-j22 ]; then
-  "$B" eval --predictor models/fmp-local-j22 "${j32[@]}" --json "$D32/$s-fmp-local-j22.json"
-  "$B" eval --predictor models/fmp-local-j22 --umd "${j32[@]}" --json "$D32/$s-fmp-local-j22-umd.json"
-  "$B" eval --predictor models/fmp-local-j22 --umd --oms "${j32[@]}" --json "$D32/$s-fmp-local-j22-umd-oms.json"
-fi
+fmp_rows fmp-local-j22 "$D32" "${j32[@]}"
 python3 results/literature_table.py "$D32" "$s" > "$D32/$s-table.md"
 cat "$D32/$s-table.md"
