@@ -109,8 +109,12 @@ pub enum EvalError {
 }
 
 impl EvalConfig {
-    /// Checks horizons and the predictor's joint set against the request.
-    pub fn validate(&self, predictor: &dyn Predictor) -> Result<Vec<usize>, EvalError> {
+    /// Checks horizons and the predictor's joint set against the request:
+    /// the horizons' frames, and how the predictor's joints are scored.
+    pub fn validate(
+        &self,
+        predictor: &dyn Predictor,
+    ) -> Result<(Vec<usize>, JointScoring), EvalError> {
         if self.horizons_ms.is_empty() {
             return Err(EvalError::Config("horizons_ms: no horizons given".into()));
         }
@@ -134,8 +138,8 @@ impl EvalConfig {
             }
             frames.push(k);
         }
-        JointScoring::resolve(predictor, self.joints)?;
-        Ok(frames)
+        let scoring = JointScoring::resolve(predictor, self.joints)?;
+        Ok((frames, scoring))
     }
 }
 
@@ -201,11 +205,11 @@ pub fn evaluate(
     predictor: &dyn Predictor,
     config: &EvalConfig,
 ) -> Result<EvalReport, EvalError> {
-    let horizon_frames = config.validate(predictor)?;
+    let (horizon_frames, scoring) = config.validate(predictor)?;
     let results: Vec<Result<ActionResult, EvalError>> = config
         .actions
         .par_iter()
-        .map(|action| evaluate_action(source, predictor, config, action, &horizon_frames))
+        .map(|action| evaluate_action(source, predictor, scoring, config, action, &horizon_frames))
         .collect();
     let mut per_action = Vec::new();
     let mut windows = Vec::new();
@@ -252,6 +256,7 @@ struct ActionResult {
 fn evaluate_action(
     source: &dyn MotionSource,
     predictor: &dyn Predictor,
+    scoring: JointScoring,
     config: &EvalConfig,
     action: &str,
     horizon_frames: &[usize],
@@ -301,6 +306,7 @@ fn evaluate_action(
         .map(|w| {
             score_window(
                 predictor,
+                scoring,
                 config,
                 action,
                 w,
@@ -339,6 +345,7 @@ pub fn window_seed(base: u64, action: &str, window: &Window) -> u64 {
 
 fn score_window(
     predictor: &dyn Predictor,
+    scoring: JointScoring,
     config: &EvalConfig,
     action: &str,
     window: &Window,
@@ -348,7 +355,6 @@ fn score_window(
     let motion = motion.expect("windows only come from present subactions");
     let start = window.first_predicted;
     let seed = window_seed(config.seed, action, window);
-    let scoring = JointScoring::resolve(predictor, config.joints)?;
     let observed = scoring.observe(
         config
             .sensor

@@ -91,23 +91,21 @@ pub fn expected_coverage(lambda: f64) -> f64 {
     erf_cov(lambda)
 }
 
+/// One window's record; `scoring` says how the predictor's joints meet the
+/// scored set (UMD, OMS and σ work on the model's own joints, errors on the
+/// scored set).
 fn record(
     predictor: &dyn Predictor,
+    scoring: JointScoring,
     cfg: &CollectConfig,
     subject: &str,
     action: &str,
-    subaction: u32,
-    first: usize,
+    w: &crate::motion::protocol::Window,
     motion: &Motion,
 ) -> Result<WindowRecord, EvalError> {
+    let (subaction, first) = (w.subaction, w.first_predicted);
     let truth = motion.slice(first..first + cfg.predicted);
-    let w = crate::motion::protocol::Window {
-        subaction,
-        first_predicted: first,
-    };
-    let seed = window_seed(cfg.seed, action, &w);
-    // UMD, OMS and σ work on the model's own joints; errors on the scored set.
-    let scoring = JointScoring::resolve(predictor, cfg.joints)?;
+    let seed = window_seed(cfg.seed, action, w);
     let observed = scoring.observe(
         cfg.sensor
             .observe(&motion.slice(first - cfg.observed..first), seed),
@@ -208,6 +206,7 @@ pub fn collect(
     predictor: &dyn Predictor,
     cfg: &CollectConfig,
 ) -> Result<(Vec<WindowRecord>, Vec<String>), EvalError> {
+    let scoring = JointScoring::resolve(predictor, cfg.joints)?;
     let mut jobs = Vec::new();
     let mut skipped = Vec::new();
     let mut motions = Vec::new();
@@ -256,15 +255,7 @@ pub fn collect(
             let m = motions[*idx][w.subaction as usize - 1]
                 .as_ref()
                 .expect("windows come from present subactions");
-            record(
-                predictor,
-                cfg,
-                subject,
-                action,
-                w.subaction,
-                w.first_predicted,
-                m,
-            )
+            record(predictor, scoring, cfg, subject, action, w, m)
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok((records, skipped))

@@ -30,6 +30,19 @@ pub fn tiny(kind: ModelKind, out: std::path::PathBuf) -> TrainConfig {
     c
 }
 
+/// The synthetic sequences of a [`tiny`] run, in its frame and joint set.
+fn tiny_sequences(c: &TrainConfig) -> Vec<safehri::predict::fmp::data::Sequence> {
+    load_sequences(
+        &SyntheticSet,
+        &c.subjects,
+        &c.actions,
+        c.net.frame,
+        c.net.joints,
+    )
+    .unwrap()
+    .0
+}
+
 #[test]
 fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
     for (kind, engine) in [
@@ -40,14 +53,7 @@ fn loss_falls_over_a_few_steps_on_a_tiny_synthetic_set() {
         let mut c = tiny(kind, std::env::temp_dir());
         c.net.p_input = 0.0;
         c.net.p_hidden = 0.0;
-        let (seqs, _) = load_sequences(
-            &SyntheticSet,
-            &c.subjects,
-            &c.actions,
-            c.net.frame,
-            c.net.joints,
-        )
-        .unwrap();
+        let seqs = tiny_sequences(&c);
         let refs: Vec<_> = windows(&seqs, 18, 40).into_iter().take(8).collect();
         let norm = norm_stats(&seqs, &refs, &c.net);
         let b = batch(&seqs, &refs, &c.net);
@@ -193,14 +199,7 @@ fn augmentation() -> safehri::predict::fmp::training::NoiseAugmentation {
 #[test]
 fn augmented_training_sees_noisy_filtered_observations_and_clean_futures() {
     let c = tiny(ModelKind::Fmp, std::env::temp_dir());
-    let (seqs, _) = load_sequences(
-        &SyntheticSet,
-        &c.subjects,
-        &c.actions,
-        c.net.frame,
-        c.net.joints,
-    )
-    .unwrap();
+    let seqs = tiny_sequences(&c);
     let refs: Vec<_> = windows(&seqs, 18, 40).into_iter().take(8).collect();
     let clean = batch(&seqs, &refs, &c.net);
     let a = augmentation();

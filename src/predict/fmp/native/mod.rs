@@ -92,8 +92,6 @@ impl Cell {
 pub struct NativeNet {
     kind: ModelKind,
     hidden: usize,
-    /// Coordinates a frame (3 per joint).
-    coords: usize,
     encoder: Cell,
     decoder: Option<Cell>,
     head: Dense,
@@ -155,7 +153,6 @@ impl NativeNet {
         NativeNet {
             kind: config.kind,
             hidden: encoder.hh.d_in,
-            coords: c,
             encoder,
             decoder,
             head: get("head"),
@@ -169,6 +166,21 @@ impl NativeNet {
             sigma_min: config.sigma_min as f32,
             use_in_masks: config.kind == ModelKind::Fmp && config.p_input > 0.0,
             use_h_masks: config.kind == ModelKind::Fmp && config.p_hidden > 0.0,
+        }
+    }
+
+    /// Coordinates a frame (3 per joint).
+    fn coords(&self) -> usize {
+        self.v_mean.len()
+    }
+
+    /// What scales the head's velocity output: the velocity's std, or the
+    /// acceleration's for a residual head.
+    fn velocity_scale(&self) -> &[f32] {
+        if self.residual_velocity {
+            &self.a_std
+        } else {
+            &self.v_std
         }
     }
 
@@ -228,7 +240,7 @@ impl NativeNet {
                 (mean, sigma)
             }
             ModelKind::Seq2Seq => {
-                let mut mean = Vec::with_capacity(masks.batch * frames * self.coords);
+                let mut mean = Vec::with_capacity(masks.batch * frames * self.coords());
                 for &(obs, rows) in groups {
                     let one = self.forward_s2s(obs, frames);
                     for _ in 0..rows {
@@ -243,7 +255,7 @@ impl NativeNet {
     /// The normalised dynamics (position, velocity, acceleration) of frames
     /// 2..T of one observation, `[T - 2, 3C]`.
     fn dynamics(&self, obs: &[f32]) -> Vec<f32> {
-        let c = self.coords;
+        let c = self.coords();
         let t = obs.len() / c;
         let mut feats = vec![0.0f32; (t - 2) * 3 * c];
         for s in 0..t - 2 {
@@ -272,7 +284,7 @@ impl NativeNet {
         enc_steps: usize,
     ) -> Vec<f32> {
         let m = masks.batch;
-        let d = 3 * self.coords;
+        let d = 3 * self.coords();
         let mut x = Vec::with_capacity(enc_steps * m * d);
         for s in 0..enc_steps {
             for r in 0..m {
@@ -289,7 +301,8 @@ impl NativeNet {
     }
 
     /// One decoded frame of one row, `C` coordinates a frame and `D = 3C`
-    /// inputs: the head's output `o` (`[2C]`: normalised velocity, raw σ)
+    /// inputs: the head's output `o` (`[2C]`: normalised velocity, or its
+    /// change for a residual head, then raw σ)
     /// integrated from the previous position and velocity (updated in
     /// place), the frame's mean and σ written, and the next decoder input
     /// built (normalised, masked by `mask`). Fixed sizes let the loops
@@ -314,13 +327,15 @@ impl NativeNet {
         let mean: &mut [f32; C] = mean.try_into().expect("width");
         let sigma: &mut [f32; C] = sigma.try_into().expect("width");
         let input: &mut [f32; D] = input.try_into().expect("width");
-        // v = o · scale + base: the velocity's statistics, or (residual) the
-        // acceleration's std and the previous velocity.
-        let (scale, base): (&[f32; C], [f32; C]) = if self.residual_velocity {
-            (self.a_std[..].try_into().expect("width"), *v_prev)
+        // v = o · scale + base: base is the velocity's mean, or (residual)
+        // the previous velocity, copied since the loop overwrites it.
+        let scale: &[f32; C] = self.velocity_scale().try_into().expect("width");
+        let v_before: [f32; C];
+        let base: &[f32; C] = if self.residual_velocity {
+            v_before = *v_prev;
+            &v_before
         } else {
-            let v_mean: &[f32; C] = self.v_mean[..].try_into().expect("width");
-            (self.v_std[..].try_into().expect("width"), *v_mean)
+            self.v_mean[..].try_into().expect("width")
         };
         for c in 0..C {
             let v = o_v[c] * scale[c] + base[c];
@@ -423,7 +438,7 @@ impl NativeNet {
     /// Decoded frame `k` from the head's output `out` `[m, 2C]`, for the
     /// joint sets a model may have ([`NetConfig::validate`]).
     fn integrate(&self, out: &[f32], k: usize, d: &mut Decoding, masks: &McMasks) {
-        match self.coords {
+        match self.coords() {
             51 => self.integrate_sized::<51, 153>(out, k, d, masks),
             66 => self.integrate_sized::<66, 198>(out, k, d, masks),
             c => unreachable!("{c} coordinates: models hold the 17- or 22-joint set"),
@@ -442,7 +457,7 @@ impl NativeNet {
         frames: usize,
     ) -> Decoding {
         let m = masks.batch;
-        let c = self.coords;
+        let c = self.coords();
         let mut x_prev = Vec::with_capacity(m * c);
         let mut v_prev = Vec::with_capacity(m * c);
         let mut input = Vec::with_capacity(m * 3 * c);
@@ -471,7 +486,7 @@ impl NativeNet {
 
     /// The FMP for `masks.batch` rows of one observation `obs` (`[T, C]`).
     fn forward_fmp(&self, obs: &[f32], masks: &McMasks, frames: usize) -> (Vec<f32>, Vec<f32>) {
-        let c = self.coords;
+        let c = self.coords();
         let t = obs.len() / c;
         let m = masks.batch;
         let hs = self.hidden;
@@ -516,7 +531,7 @@ impl NativeNet {
     /// Seq2Seq has no masks: every row of an observation is the same, so
     /// one row is computed (`[frames, C]`).
     fn forward_s2s(&self, obs: &[f32], frames: usize) -> Vec<f32> {
-        let c = self.coords;
+        let c = self.coords();
         let t = obs.len() / c;
         let hs = self.hidden;
         let mut x = obs.to_vec();

@@ -90,7 +90,7 @@ impl NativeNet {
         let rows = batch.rows;
         assert_eq!(batch.masks.batch, rows, "a mask row per window");
         assert!(rows > 0, "an empty batch");
-        let nc = self.coords;
+        let nc = self.coords();
         let t = batch.observed.len() / (rows * nc);
         let frames = batch.future.len() / (rows * nc);
         assert_eq!(batch.observed.len(), rows * t * nc);
@@ -135,7 +135,7 @@ impl NativeNet {
         let m = masks.batch;
         let hs = self.hidden;
         let g3 = 3 * hs;
-        let (nc, nd) = (self.coords, 3 * self.coords);
+        let (nc, nd) = (self.coords(), 3 * self.coords());
         let t = observed.len() / (m * nc);
         let frames = future.len() / (m * nc);
         let steps = t - 2;
@@ -254,11 +254,7 @@ impl NativeNet {
         // Residual head: v_{k+1} = v_k + ·, so frame k + 1's velocity gradient
         // flows into frame k's.
         let mut g_v_next = vec![0.0f32; m * nc];
-        let v_scale = if self.residual_velocity {
-            &self.a_std
-        } else {
-            &self.v_std
-        };
+        let v_scale = self.velocity_scale();
         let mut d_input = vec![0.0f32; m * nd]; // gradient of input k + 1
         for k in (0..frames).rev() {
             let s = enc_steps + k;
