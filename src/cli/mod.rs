@@ -12,6 +12,7 @@ mod data;
 mod eval;
 mod experiment;
 mod export;
+mod reach;
 mod replay;
 mod robot;
 mod scenario;
@@ -59,6 +60,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Computes a model's UMD threshold (95th percentile of D over training windows) into its metadata.
     Calibrate(train::CalibrateArgs),
+    /// Fits the shield's person bounds (speeds, travel envelope) on recorded subjects and prints them as a `[shield]` table.
+    FitReach(reach::FitReachArgs),
     /// Writes a model folder's weights, normalisation and calibration as JSON (for a PyTorch twin and ONNX export).
     ExportWeights(export::ExportWeightsArgs),
     /// The paper's experiments that need more than one `eval` (Table 1, uncertainty figures).
@@ -81,6 +84,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(args) => scenario::check(args),
         Command::Train(args) => train::train(args),
         Command::Calibrate(args) => train::calibrate(args),
+        Command::FitReach(args) => reach::fit_reach_command(args),
         Command::ExportWeights(args) => export::export_weights(args),
         Command::Experiment(cmd) => experiment::experiment(cmd),
     }

@@ -22,7 +22,7 @@ mod shield;
 mod toml_error;
 mod validate;
 
-pub use shield::ShieldSpec;
+pub use shield::{ShieldSpec, TravelSpec};
 
 /// The condition names a scenario may list, in report order (the names of
 /// [`Condition::ALL`]).

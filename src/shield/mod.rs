@@ -40,6 +40,7 @@
 pub mod braking;
 pub mod fixed;
 pub mod margin;
+pub mod fit;
 pub mod premise;
 pub mod reach;
 pub mod ssm;
@@ -57,7 +58,7 @@ use crate::sim::pfl::{BodyRegion, PflTable, STILL_SPEED};
 use braking::Braking;
 use fixed::FixedGeometry;
 use premise::PremiseWatch;
-use reach::{HumanReach, SpeedBounds};
+use reach::{HumanReach, ReachBounds, SpeedBounds};
 
 /// The fractions of the commanded velocity the shield tries, largest
 /// first; below the last it runs the failsafe.
@@ -95,8 +96,8 @@ pub enum ShieldRule {
 /// A shield's settings (a scenario's `[shield]` with its defaults filled).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShieldConfig {
-    /// The person's speed bounds.
-    pub speed: SpeedBounds,
+    /// The person's speed bounds and travel envelope.
+    pub reach: ReachBounds,
     /// Age of the shield's observation, s.
     pub latency_s: f64,
     /// Error bound of a read joint position, m (the hand and foot tips
@@ -118,11 +119,11 @@ impl Default for ShieldConfig {
     /// 0.2 s, the `pfl` rule.
     fn default() -> Self {
         ShieldConfig {
-            speed: SpeedBounds {
+            reach: ReachBounds::speed_only(SpeedBounds {
                 trunk: 2.0,
                 upper_body: 2.0,
                 legs: 4.0,
-            },
+            }),
             latency_s: 0.0,
             measurement_margin_m: 0.0,
             braking_rad_s2: 8.0,
@@ -233,7 +234,7 @@ pub struct Shield {
     transient: [f64; 15],
     /// Certified clamping contact speed per human segment, m/s.
     clamping: [f64; 15],
-    human_speed: SpeedBounds,
+    human_reach: ReachBounds,
     latency: f64,
     measurement_margin: f64,
     failsafe: Option<Failsafe>,
@@ -296,7 +297,7 @@ impl Shield {
             period: 1.0 / control_hz as f64,
             transient: limit(false),
             clamping: limit(true),
-            human_speed: config.speed,
+            human_reach: config.reach,
             latency: config.latency_s,
             measurement_margin: config.measurement_margin_m,
             failsafe: None,
@@ -317,13 +318,13 @@ impl Shield {
     /// The reachable set of person `i` read in `pose`, true at
     /// `observed_at`; the read is checked against the speed bounds.
     pub fn observe(&mut self, i: usize, pose: &[Point3<f64>; 17], observed_at: f64) -> HumanReach {
-        let reach = HumanReach::new(pose, observed_at, self.human_speed, self.measurement_margin);
+        let reach = HumanReach::new(pose, observed_at, self.human_reach, self.measurement_margin);
         self.premise.observe(
             i,
             &reach.capsules,
             &reach.margins,
             observed_at,
-            self.human_speed,
+            &self.human_reach,
         );
         reach
     }
@@ -399,7 +400,7 @@ impl Shield {
             }
             let r_robot = a.radius + self.tracking_margin;
             for pose in poses {
-                let reach = HumanReach::new(pose, 0.0, self.human_speed, self.measurement_margin);
+                let reach = HumanReach::new(pose, 0.0, self.human_reach, self.measurement_margin);
                 for (s, c) in reach.capsules.iter().enumerate() {
                     if a.speed <= self.clamping[s] {
                         continue;

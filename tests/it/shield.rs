@@ -15,7 +15,8 @@ use safehri::robot::RobotModel;
 use safehri::scenario::runner::{RunContext, human_motion};
 use safehri::scenario::{Episode, EpisodeMetrics, ScenarioSpec};
 use safehri::shield::fixed::FixedGeometry;
-use safehri::shield::reach::SpeedBounds;
+use safehri::shield::fit::fit_reach;
+use safehri::shield::reach::{FIRST_ARM_SEGMENT, FIRST_LEG_SEGMENT, SpeedBounds, TravelEnvelope};
 use safehri::shield::{Shield, ShieldDecision};
 use safehri::shield::{ShieldConfig, ShieldRule};
 use safehri::sim::pfl::PflTable;
@@ -46,18 +47,14 @@ fn j17(m: safehri::motion::Motion) -> safehri::motion::Motion {
     }
 }
 
-/// The fastest any capsule end point of the scenario's person moves, m/s:
-/// of the trunk, the arms and the legs (the shield's bounds).
-fn fastest_points(spec: &ScenarioSpec, data: Option<&Path>) -> SpeedBounds {
-    let m = j17(human_motion(spec, &spec.humans[0], data).unwrap());
-    SpeedBounds::fastest_in(&m)
-}
-
 /// Asserts the premise of the guarantee: the person stays within the
-/// shield's bounds (10% for the rotation of a capsule's surface about its
-/// axis).
+/// shield's bounds: its speed bounds with 10% to spare, and, where the
+/// scenario has one, its travel envelope at every frame count (the
+/// envelope's own 10% is the fit's; an S11 walker's legs come within 0.5%
+/// of it at 0.68 s, so the test asks only for the bound).
 fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) {
-    let f = fastest_points(spec, data);
+    let m = j17(human_motion(spec, &spec.humans[0], data).unwrap());
+    let f = SpeedBounds::fastest_in(&m);
     let (trunk, upper, legs) = (f.trunk, f.upper_body, f.legs);
     let s = &spec.shield;
     assert!(
@@ -70,6 +67,25 @@ fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) 
         s.human_speed_m_s,
         s.leg_speed()
     );
+    if let Some(table) = &s.travel {
+        let bound = table.envelope();
+        let person = TravelEnvelope::farthest_in(&m, bound.len);
+        for seg in [0, FIRST_ARM_SEGMENT, FIRST_LEG_SEGMENT] {
+            for (k, (&d, &b)) in person
+                .of_segment(seg)
+                .iter()
+                .zip(bound.of_segment(seg))
+                .enumerate()
+            {
+                assert!(
+                    d <= b,
+                    "{}: segment {seg}'s group travels {d:.3} m in {} frames; the envelope allows {b}",
+                    spec.name,
+                    k + 1
+                );
+            }
+        }
+    }
     (upper.max(trunk), legs)
 }
 
@@ -592,49 +608,29 @@ fn a_recording_shows_when_the_shield_takes_over() {
     ignore = "needs Human3.6M (SAFEHRI_DATA or ../shared/data/h36m)"
 )]
 fn the_suites_speed_bounds_are_fitted_on_the_training_subjects() {
-    use safehri::motion::dataset::{H36mFolder, MotionSource};
-    use safehri::motion::{FrameConvention, JointSet};
+    use safehri::motion::dataset::H36mFolder;
     let data = PathBuf::from(
         option_env!("SAFEHRI_H36M_DIR").unwrap_or_else(|| panic!("{}", crate::common::NEEDS_H36M)),
     );
     let folder = H36mFolder::open(&data).unwrap();
-    let mut fastest = SpeedBounds {
-        trunk: 0.0,
-        upper_body: 0.0,
-        legs: 0.0,
-    };
-    let (mut trunk_clip, mut upper_clip, mut legs_clip) =
-        (String::new(), String::new(), String::new());
-    let mut clips = 0;
-    for subject in ["S1", "S6", "S7", "S8", "S9"] {
-        for action in folder.actions() {
-            for sub in [1, 2] {
-                if !folder.has(subject, &action, sub) {
-                    continue;
-                }
-                let m = folder
-                    .load(subject, &action, sub, FrameConvention::Global)
-                    .unwrap()
-                    .select(JointSet::J17);
-                let f = SpeedBounds::fastest_in(&m);
-                let name = format!("{subject} {action}-{sub}");
-                if f.trunk > fastest.trunk {
-                    (fastest.trunk, trunk_clip) = (f.trunk, name.clone());
-                }
-                if f.upper_body > fastest.upper_body {
-                    (fastest.upper_body, upper_clip) = (f.upper_body, name.clone());
-                }
-                if f.legs > fastest.legs {
-                    (fastest.legs, legs_clip) = (f.legs, name);
-                }
-                clips += 1;
-            }
-        }
-    }
-    assert!(clips >= 100, "{clips} training clips");
+    let fit = fit_reach(&folder, &["S1", "S6", "S7", "S8", "S9"], 25).unwrap();
+    assert!(fit.clips >= 100, "{} training clips", fit.clips);
+    let fastest = fit.speed_bounds();
     println!(
-        "training subjects, {clips} clips: trunk {:.2} m/s ({trunk_clip}), arms {:.2} m/s ({upper_clip}), legs {:.2} m/s ({legs_clip})",
-        fastest.trunk, fastest.upper_body, fastest.legs
+        "training subjects, {} clips: trunk {:.2} m/s ({}), arms {:.2} m/s ({}), legs {:.2} m/s ({}); travel in 0.2 / 0.5 s: trunk {:.2} / {:.2} m, arms {:.2} / {:.2} m, legs {:.2} / {:.2} m",
+        fit.clips,
+        fastest.trunk,
+        fit.speed_clips[0],
+        fastest.upper_body,
+        fit.speed_clips[1],
+        fastest.legs,
+        fit.speed_clips[2],
+        fit.travel[0][4],
+        fit.travel[0][11],
+        fit.travel[1][4],
+        fit.travel[1][11],
+        fit.travel[2][4],
+        fit.travel[2][11],
     );
     for arm in ["panda", "ur5e"] {
         let suite = root().join(format!("scenarios/h36m/{arm}-shield.toml"));
@@ -656,6 +652,18 @@ fn the_suites_speed_bounds_are_fitted_on_the_training_subjects() {
                 fastest.upper_body,
                 fastest.legs
             );
+            let table = b.travel.as_ref().expect("the suites give a travel envelope");
+            assert_eq!(table.step_s, fit.step_s);
+            for ((key, bound), fitted) in table.groups().into_iter().zip(&fit.travel) {
+                assert_eq!(bound.len(), fitted.len(), "{}: {key}", s.display());
+                for (k, (&b, &f)) in bound.iter().zip(fitted).enumerate() {
+                    assert!(
+                        b >= f,
+                        "{}: {key}[{k}] = {b} m, below the training subjects' {f:.3} m",
+                        s.display()
+                    );
+                }
+            }
         }
     }
 }

@@ -1,11 +1,11 @@
-//! A scenario's `[shield]` table: the person's speed bounds, the read
-//! margin, the arm's braking and settling, and the rule.
+//! A scenario's `[shield]` table: the person's speed bounds and travel
+//! envelope, the read margin, the arm's braking and settling, and the rule.
 
 use serde::{Deserialize, Serialize};
 
 use super::SensingSpec;
 use crate::shield::margin::joint_margin;
-use crate::shield::reach::SpeedBounds;
+use crate::shield::reach::{MAX_TRAVEL_FRAMES, ReachBounds, SpeedBounds, TravelEnvelope};
 use crate::shield::{ShieldConfig, ShieldRule};
 
 /// The safety shield's bounds on the person and on the arm's braking.
@@ -26,6 +26,10 @@ pub struct ShieldSpec {
     /// walker).
     #[serde(default)]
     pub leg_speed_m_s: Option<f64>,
+    /// How far a point of each body group may travel in 1, 2, ... frames
+    /// (`[shield.travel]`; default none: the speed bounds alone).
+    #[serde(default)]
+    pub travel: Option<TravelSpec>,
     /// Age of the shield's observation, s (default: `sensing.latency_s`;
     /// never less).
     #[serde(default)]
@@ -63,6 +67,62 @@ pub struct ShieldSpec {
     pub speed_profile: bool,
 }
 
+/// `[shield.travel]`: the farthest a point of each body group travels in
+/// `k` frames of `step_s`, entry `k - 1` (`safehri fit-reach` writes it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TravelSpec {
+    /// The frame period, s (default 0.04, 25 fps).
+    #[serde(default = "default_travel_step")]
+    pub step_s: f64,
+    /// Head, torso and pelvis, m.
+    pub trunk_m: Vec<f64>,
+    /// Arms and hands, m.
+    pub arms_m: Vec<f64>,
+    /// Thighs, shins and feet, m.
+    pub legs_m: Vec<f64>,
+}
+
+impl TravelSpec {
+    /// The table of an envelope (its first `len` entries).
+    pub fn of(e: &TravelEnvelope) -> Self {
+        TravelSpec {
+            step_s: e.step_s,
+            trunk_m: e.trunk[..e.len].to_vec(),
+            arms_m: e.upper_body[..e.len].to_vec(),
+            legs_m: e.legs[..e.len].to_vec(),
+        }
+    }
+
+    /// The groups with their keys.
+    pub fn groups(&self) -> [(&'static str, &[f64]); 3] {
+        [
+            ("trunk_m", &self.trunk_m),
+            ("arms_m", &self.arms_m),
+            ("legs_m", &self.legs_m),
+        ]
+    }
+
+    /// The envelope; the lengths are checked by the scenario's validation
+    /// (at most [`MAX_TRAVEL_FRAMES`], the same for the three groups).
+    pub fn envelope(&self) -> TravelEnvelope {
+        let fill = |v: &[f64]| -> [f64; MAX_TRAVEL_FRAMES] {
+            std::array::from_fn(|k| v.get(k).copied().unwrap_or(f64::INFINITY))
+        };
+        TravelEnvelope {
+            step_s: self.step_s,
+            len: self.trunk_m.len().min(MAX_TRAVEL_FRAMES),
+            trunk: fill(&self.trunk_m),
+            upper_body: fill(&self.arms_m),
+            legs: fill(&self.legs_m),
+        }
+    }
+}
+
+fn default_travel_step() -> f64 {
+    1.0 / crate::motion::FPS
+}
+
 impl ShieldSpec {
     /// The trunk's speed bound, m/s.
     pub fn trunk_speed(&self) -> f64 {
@@ -79,10 +139,13 @@ impl ShieldSpec {
     /// follow from it filled in.
     pub fn config(&self, sensing: &SensingSpec, reads: u64) -> ShieldConfig {
         ShieldConfig {
-            speed: SpeedBounds {
-                trunk: self.trunk_speed(),
-                upper_body: self.human_speed_m_s,
-                legs: self.leg_speed(),
+            reach: ReachBounds {
+                speed: SpeedBounds {
+                    trunk: self.trunk_speed(),
+                    upper_body: self.human_speed_m_s,
+                    legs: self.leg_speed(),
+                },
+                travel: self.travel.as_ref().map(TravelSpec::envelope),
             },
             latency_s: self.latency_s.unwrap_or(sensing.latency_s),
             measurement_margin_m: self.measurement_margin_m.unwrap_or_else(|| {
@@ -102,6 +165,7 @@ impl Default for ShieldSpec {
             human_speed_m_s: default_human_speed(),
             trunk_speed_m_s: None,
             leg_speed_m_s: None,
+            travel: None,
             latency_s: None,
             measurement_margin_m: None,
             margin_probability: default_margin_probability(),
@@ -115,7 +179,7 @@ impl Default for ShieldSpec {
 }
 
 fn default_human_speed() -> f64 {
-    ShieldConfig::default().speed.upper_body
+    ShieldConfig::default().reach.speed.upper_body
 }
 fn default_margin_probability() -> f64 {
     1e-6

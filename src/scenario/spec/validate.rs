@@ -8,8 +8,9 @@ use std::path::Path;
 
 use super::{
     HumanSource, HumanSpec, PflSpec, PlannerSpec, PredictorSpec, ScenarioError, ScenarioSpec,
-    SensingSpec, TaskSpec, TimingSpec,
+    SensingSpec, TaskSpec, TimingSpec, TravelSpec,
 };
+use crate::shield::reach::MAX_TRAVEL_FRAMES;
 use crate::motion::synth::bounds::{ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S};
 use crate::motion::synth::{SYNTHETIC_ACTIONS, SyntheticSet};
 use crate::scenario::condition::RunCondition;
@@ -57,6 +58,10 @@ const BRAKING: Bounds = Bounds::above(0.0, 1000.0, "rad/s^2");
 const PROBABILITY: Bounds = Bounds::open(0.0, 1.0, "a probability");
 /// A geometric margin of the shield, m.
 const SHIELD_MARGIN_M: Bounds = Bounds::below(0.0, 1.0, "metres");
+/// The frame period of a travel envelope, s.
+const TRAVEL_STEP_S: Bounds = Bounds::above(0.0, 1.0, "seconds");
+/// A travel envelope's entry, m.
+const TRAVEL_M: Bounds = Bounds::closed(0.0, 100.0, "metres");
 
 /// A payload, kg.
 const PAYLOAD_KG: Bounds = Bounds::below(0.0, 1000.0, "kilograms");
@@ -385,6 +390,39 @@ impl PlannerSpec {
     }
 }
 
+/// `[shield.travel]`: a positive frame period and, per group, 1 to
+/// [`MAX_TRAVEL_FRAMES`] finite non-negative entries that never decrease,
+/// as many for each group.
+fn check_travel(t: &TravelSpec) -> Result<(), Problem> {
+    number("shield.travel.step_s", &TRAVEL_STEP_S, t.step_s)?;
+    let len = t.trunk_m.len();
+    for (key, v) in t.groups() {
+        let place = format!("shield.travel.{key}");
+        if v.is_empty() || v.len() > MAX_TRAVEL_FRAMES || v.len() != len {
+            return Err((
+                place,
+                format!(
+                    "has {} entries; give 1 to {MAX_TRAVEL_FRAMES}, as many as trunk_m ({len})",
+                    v.len()
+                ),
+            ));
+        }
+        for (k, &d) in v.iter().enumerate() {
+            number(&format!("{place}[{k}]"), &TRAVEL_M, d)?;
+            if k > 0 && d < v[k - 1] {
+                return Err((
+                    format!("{place}[{k}]"),
+                    format!(
+                        "is {d} m, less than the {} m before it: travel in more frames cannot be shorter",
+                        v[k - 1]
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl ScenarioSpec {
     /// The shield's bounds: positive and finite; its latency not below the
     /// sensor's (the observation is at least that old).
@@ -396,6 +434,9 @@ impl ScenarioSpec {
         }
         if let Some(v) = s.trunk_speed_m_s {
             number("shield.trunk_speed_m_s", &HUMAN_SPEED, v)?;
+        }
+        if let Some(t) = &s.travel {
+            check_travel(t)?;
         }
         number("shield.braking_rad_s2", &BRAKING, s.braking_rad_s2)?;
         number(
