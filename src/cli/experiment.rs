@@ -393,4 +393,25 @@ fn print_trained(
     if let Some(r) = t.rejection_rate {
         println!("UMD rejects {:.2}% of these windows", 100.0 * r);
     }
+    let (windows, regions) = &t.regions;
+    println!(
+        "regions of the OMS sample on the {windows} windows the UMD accepts (every joint inside; per predicted frame):"
+    );
+    for r in regions {
+        let at = |ms: usize| r.per_frame.get(ms / 40 - 1).map_or(f64::NAN, |c| 100.0 * c);
+        println!(
+            "  {:<22} target {:>6}: {:.1}-{:.1}% over frames (80/400/1000/2000 ms {:.1}/{:.1}/{:.1}/{:.1}%); T* {:.0} ms, conservative in {:.1}%",
+            r.region,
+            r.target
+                .map_or("-".into(), |t| format!("{:.1}%", 100.0 * t)),
+            100.0 * r.min,
+            100.0 * r.max,
+            at(80),
+            at(400),
+            at(1000),
+            at(2000),
+            r.t_star_mean_ms,
+            100.0 * r.t_star_conservative
+        );
+    }
 }

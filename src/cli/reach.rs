@@ -34,7 +34,10 @@ pub struct FitReachArgs {
 /// Fits and prints the `[shield]` keys with the spare.
 pub fn fit_reach_command(args: FitReachArgs) -> Result<()> {
     if !(1..=MAX_TRAVEL_FRAMES).contains(&args.frames) {
-        bail!("--frames {}: expected 1 to {MAX_TRAVEL_FRAMES}", args.frames);
+        bail!(
+            "--frames {}: expected 1 to {MAX_TRAVEL_FRAMES}",
+            args.frames
+        );
     }
     if !(args.spare.is_finite() && args.spare >= 1.0) {
         bail!("--spare {}: expected a factor of at least 1", args.spare);
@@ -54,7 +57,11 @@ pub fn fit_reach_command(args: FitReachArgs) -> Result<()> {
 /// to the centimetre, rounded up.
 fn shield_table(fit: &FittedReach, spare: f64, subjects: &str) -> String {
     let [trunk, arms, legs] = fit.speed.map(|v| with_spare(v, spare, 0.1));
-    let round = |v: &[f64]| v.iter().map(|&d| with_spare(d, spare, 0.01)).collect::<Vec<_>>();
+    let round = |v: &[f64]| {
+        v.iter()
+            .map(|&d| with_spare(d, spare, 0.01))
+            .collect::<Vec<_>>()
+    };
     let spec = TravelSpec {
         step_s: fit.step_s,
         trunk_m: round(&fit.travel[0]),

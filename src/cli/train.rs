@@ -330,15 +330,33 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
             100.0 * sc.target
         );
     }
+    if let Some(c) = &calibration.conformal {
+        let at = |alpha: f64, ms: usize| {
+            c.factors_at(alpha)
+                .and_then(|f| f.get(ms / 40 - 1))
+                .map_or("-".to_string(), |q| format!("{q:.2}"))
+        };
+        println!(
+            "conformal factors on the OMS sample's sigma ({} accepted windows, {} rejected by the UMD left out), alpha 0.05 at 80/400/1000/2000 ms: {} / {} / {} / {}",
+            c.windows,
+            c.rejected,
+            at(0.05, 80),
+            at(0.05, 400),
+            at(0.05, 1000),
+            at(0.05, 2000)
+        );
+    }
     let written = if safehri::predict::onnx::is_onnx(&args.predictor) {
         let mut meta = meta;
         meta.umd = Some(cal);
         meta.sigma_calibration = calibration.sigma;
+        meta.conformal = calibration.conformal;
         safehri::predict::onnx::write_calibration(&args.predictor, &meta)?
     } else {
         let mut meta = model_file::read_meta(&args.predictor)?;
         meta.umd = Some(cal);
         meta.sigma_calibration = calibration.sigma;
+        meta.conformal = calibration.conformal;
         model_file::write_meta(&args.predictor, &meta)?;
         args.predictor.join(model_file::META_FILE)
     };

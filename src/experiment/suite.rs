@@ -36,6 +36,25 @@ pub struct SuiteSpec {
     /// collision-rate / task-time Pareto front.
     #[serde(default)]
     pub lambda_sweep: Vec<f64>,
+    /// Predictor keys set in every scenario (`[predictor]` of the suite):
+    /// run the same encounters with another model or inflation.
+    #[serde(default)]
+    pub predictor: Option<PredictorOverride>,
+}
+
+/// A suite's `[predictor]`: keys that replace each scenario's own.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PredictorOverride {
+    /// The Bayesian model folder, relative to the suite file's folder.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
+    /// `gaussian` or `conformal`.
+    #[serde(default)]
+    pub inflation: Option<crate::scenario::spec::Inflation>,
+    /// The conformal level α.
+    #[serde(default)]
+    pub alpha: Option<f64>,
 }
 
 /// `i/n`: this process runs the episodes whose index modulo `n` is `i`.
@@ -135,7 +154,26 @@ impl SuiteSpec {
         let dir = file.parent().unwrap_or(Path::new(""));
         let mut scenarios = Vec::new();
         for s in &suite.scenarios {
-            let spec = ScenarioSpec::load(&dir.join(s))?;
+            let mut spec = ScenarioSpec::load(&dir.join(s))?;
+            if let Some(o) = &suite.predictor {
+                if let Some(m) = &o.model {
+                    spec.predictor.model = Some(dir.join(m));
+                }
+                if let Some(i) = o.inflation {
+                    spec.predictor.inflation = i;
+                }
+                if let Some(a) = o.alpha {
+                    spec.predictor.alpha = a;
+                }
+                spec.validate(file).map_err(|e| match e {
+                    ScenarioError::Invalid { place, problem, .. } => ScenarioError::Invalid {
+                        file: file.into(),
+                        place: format!("predictor ({place} as the suite sets it)"),
+                        problem,
+                    },
+                    other => other,
+                })?;
+            }
             if scenarios
                 .iter()
                 .any(|o: &Arc<ScenarioSpec>| o.name == spec.name)

@@ -10,7 +10,8 @@ use crate::predict::eval::EvalError;
 use crate::predict::fmp::LearnedPredictor;
 use crate::predict::input::SensorModel;
 use crate::predict::uq_eval::{
-    CollectConfig, Scored, UncertaintySummary, WindowRecord, auroc, collect, summarize, table,
+    CollectConfig, RegionCoverage, Scored, UncertaintySummary, WindowRecord, auroc, collect,
+    region_coverage, summarize, table,
 };
 
 /// The experiment's settings.
@@ -39,6 +40,10 @@ pub struct TrainedActions {
     pub summary: UncertaintySummary,
     /// The share of windows the UMD rejects (with a calibrated model).
     pub rejection_rate: Option<f64>,
+    /// The windows the UMD accepted (all, uncalibrated) and, on them, the
+    /// coverage per predicted frame of the conformal regions of every
+    /// calibrated level and of λσ, with T* from each region's radii.
+    pub regions: (usize, Vec<RegionCoverage>),
 }
 
 /// The UMD against held-out sequences.
@@ -68,7 +73,10 @@ impl Uncertainty {
     /// The figures as JSON: `summary`, `rejection_rate_trained` (calibrated
     /// models), `auroc` and `heldout_rejection` (with held-out sequences).
     pub fn json(&self) -> Value {
-        let mut v = json!({ "summary": self.trained.summary });
+        let mut v = json!({
+            "summary": self.trained.summary,
+            "regions": { "windows": self.trained.regions.0, "coverage": self.trained.regions.1 },
+        });
         if let Some(r) = self.trained.rejection_rate {
             v["rejection_rate_trained"] = json!(r);
         }
@@ -123,7 +131,16 @@ pub fn trained_actions(
         .ok_or_else(|| EvalError::Config("the predictor gives no σ".into()))?;
     let rejection_rate = threshold(predictor)
         .map(|t| table(&records, &[400, 1000, 2000], Scored::Mean, Some(t)).rejection_rate);
+    let regions = region_coverage(
+        &records,
+        meta.conformal.as_ref(),
+        meta.oms.lambda,
+        meta.oms.e_max,
+        threshold(predictor),
+        40.0,
+    );
     Ok(TrainedActions {
+        regions,
         config,
         records,
         skipped,

@@ -17,7 +17,9 @@
 //! # Inflation
 //! A capsule's radius at a trusted frame is its body radius plus
 //! λ · max(σ of its end joints) (for a hand, its elbow and wrist; for a
-//! foot, its ankle) plus an optional extra margin.
+//! foot, its ankle) plus an optional extra margin. A forecast with conformal
+//! factors ([`HumanForecast::with_radius_factors`]) takes its frame's
+//! factor in place of λ.
 //!
 //! # Frames past T* (and past the forecast)
 //! See [`PastTrust`]; the default holds the last trusted frame's inflated
@@ -47,6 +49,10 @@ pub struct HumanForecast {
     pub trusted: usize,
     /// Frame spacing, s.
     pub dt: f64,
+    /// Per predicted frame (indexed like `poses`), the factor on σ that
+    /// replaces λ: a conformal calibration's ([`crate::predict::conformal`]);
+    /// `None`: λ.
+    pub radius_factors: Option<std::sync::Arc<[f64]>>,
 }
 
 fn pose17(frame: &[Vector3<f64>]) -> [Point3<f64>; 17] {
@@ -165,6 +171,7 @@ impl HumanForecast {
             sigma: vec![[0.0; 17]; n],
             trusted: n,
             dt: DT,
+            radius_factors: None,
         })
     }
 
@@ -178,6 +185,7 @@ impl HumanForecast {
             sigma: vec![[0.0; 17]; frames],
             trusted: frames,
             dt: DT,
+            radius_factors: None,
         })
     }
 
@@ -192,8 +200,32 @@ impl HumanForecast {
         self.current = self.poses[lag - 1];
         self.poses.drain(..lag);
         self.sigma.drain(..lag);
+        if let Some(r) = &self.radius_factors {
+            self.radius_factors = Some(r[lag.min(r.len())..].into());
+        }
         self.trusted = self.trusted.saturating_sub(lag);
         self
+    }
+
+    /// The forecast inflated by `factors[f]` · σ at predicted frame `f`
+    /// instead of λσ (a conformal calibration's factors, indexed like
+    /// `poses`); refuses fewer factors than frames.
+    pub fn with_radius_factors(
+        mut self,
+        factors: std::sync::Arc<[f64]>,
+    ) -> Result<Self, PlanError> {
+        if factors.len() < self.poses.len() {
+            return Err(PlanError::Shape {
+                what: "conformal factors",
+                problem: format!(
+                    "{} factors for a forecast of {} frames",
+                    factors.len(),
+                    self.poses.len()
+                ),
+            });
+        }
+        self.radius_factors = Some(factors);
+        Ok(self)
     }
 
     /// The last pose of an observation (17 or 32 joints).
@@ -349,14 +381,18 @@ impl PredictedObstacles {
             all_trusted = all_trusted.min(trusted);
             // Trusted frames: 0 (now) ..= trusted.
             let inflated = |frame: usize| -> [Capsule; 15] {
-                let (pose, sigma) = if frame == 0 {
-                    (&f.current, [0.0; 17])
+                let (pose, sigma, factor) = if frame == 0 {
+                    (&f.current, [0.0; 17], config.lambda)
                 } else {
-                    (&f.poses[frame - 1], f.sigma[frame - 1])
+                    let factor = f
+                        .radius_factors
+                        .as_ref()
+                        .map_or(config.lambda, |r| r[frame - 1]);
+                    (&f.poses[frame - 1], f.sigma[frame - 1], factor)
                 };
                 let mut caps = capsules(pose);
                 for (k, c) in caps.iter_mut().enumerate() {
-                    c.radius += config.lambda * segment_sigma(k, &sigma) + config.extra;
+                    c.radius += factor * segment_sigma(k, &sigma) + config.extra;
                 }
                 caps
             };

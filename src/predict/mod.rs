@@ -3,6 +3,7 @@
 //! the MLP) implement the same trait.
 
 pub mod baselines;
+pub mod conformal;
 pub mod eval;
 pub mod fmp;
 pub mod input;

@@ -126,6 +126,11 @@ pub struct ModelMeta {
     /// the network's σ as it is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_calibration: Option<crate::predict::sigma_cal::SigmaCalibration>,
+    /// The conformal factors on the OMS sample's σ (`safehri calibrate`);
+    /// absent in older files: `inflation = "conformal"` then asks for a
+    /// calibration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conformal: Option<crate::predict::conformal::ConformalCalibration>,
     /// Training provenance.
     pub training: TrainingInfo,
     /// Validation of the kept weights.

@@ -22,6 +22,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Prediction;
+use super::conformal::{ConformalCalibration, frame_scores};
 use super::input::SensorModel;
 use super::sigma_cal::{SigmaCalibration, coordinate_terms, coverage, fit_scale};
 use super::uq_eval::expected_coverage;
@@ -314,8 +315,9 @@ pub fn calibrate(
     } else {
         all
     };
-    // Per window: (pose, root) variance and the σ-fit terms.
-    type WindowParts = ((f64, f64), Vec<[f32; 3]>);
+    // Per window: (pose, root) variance, the σ-fit terms and the conformal
+    // scores of the OMS sample (on the network's own σ).
+    type WindowParts = ((f64, f64), Vec<[f32; 3]>, Option<Vec<f64>>);
     let per_window: Vec<WindowParts> = refs
         .par_iter()
         .enumerate()
@@ -346,11 +348,17 @@ pub fn calibrate(
                 } else {
                     (prediction_variance(&p), 0.0)
                 };
-                (parts, coordinate_terms(&p, &truth))
+                let scores =
+                    super::oms::select(&p, &super::oms::OmsConfig::default()).and_then(|pick| {
+                        let sigma = &p.sigma.as_ref()?[pick.index];
+                        Some(frame_scores(&p.samples[pick.index], sigma, &truth))
+                    });
+                (parts, coordinate_terms(&p, &truth), scores)
             })
         })
         .collect::<Result<_, _>>()?;
     let parts: Vec<(f64, f64)> = per_window.iter().map(|w| w.0).collect();
+    let scores: Vec<Option<Vec<f64>>> = per_window.iter().map(|w| w.2.clone()).collect();
     let terms: Vec<[f32; 3]> = per_window.into_iter().flat_map(|w| w.1).collect();
     let median_of = |v: Vec<f64>| percentile_threshold(&v, 0.5).unwrap_or(0.0);
     let score = if cfg.root_relative {
@@ -385,7 +393,26 @@ pub fn calibrate(
             sensor: cfg.sensor,
         }
     });
+    // The planner uses a forecast only where the UMD accepts it, and its σ
+    // after the factor: the scores of the accepted windows, in those units.
+    let conformal = match &sigma {
+        Some(sc) if scores.iter().all(Option::is_some) => {
+            let accepted: Vec<Vec<f64>> = scores
+                .iter()
+                .zip(&d)
+                .filter(|(_, d)| **d < threshold)
+                .map(|(s, _)| s.iter().flatten().map(|x| x / sc.scale).collect())
+                .collect();
+            let rejected = d.len() - accepted.len();
+            Some(
+                ConformalCalibration::fit(&accepted, rejected, cfg.subjects.clone(), cfg.sensor)
+                    .map_err(|e| super::eval::EvalError::Config(format!("calibrate: {e}")))?,
+            )
+        }
+        _ => None,
+    };
     Ok(Calibration {
+        conformal,
         umd: UmdCalibration {
             threshold,
             quantile: cfg.quantile,
@@ -423,6 +450,8 @@ pub struct Calibration {
     pub d: Vec<f64>,
     /// The σ factor (None for a model without σ).
     pub sigma: Option<SigmaCalibration>,
+    /// The conformal factors on the OMS sample's σ (None without σ).
+    pub conformal: Option<ConformalCalibration>,
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::conformal::{self, ConformalCalibration};
 use super::eval::{EvalError, JointScoring, window_seed};
 use super::input::SensorModel;
 use super::oms::{self, OmsConfig};
@@ -51,6 +52,12 @@ pub struct WindowRecord {
     pub nll_sum: Option<f64>,
     /// Mean predictive σ_t over frames (m), the window's uncertainty for sparsification.
     pub sigma_mean: Option<f64>,
+    /// Per predicted frame, the conformal score of the OMS sample
+    /// ([`super::conformal::frame_scores`]: its worst joint's error in σ).
+    pub oms_scores: Option<Vec<f64>>,
+    /// Per predicted frame, the OMS sample's mean joint σ (the planner's
+    /// joints): the conformal region's mean radius per unit factor.
+    pub oms_sigma: Option<Vec<f64>>,
 }
 
 /// Where and how to collect records.
@@ -149,6 +156,11 @@ fn record(
     let truth = model_truth.as_ref();
     let t_real =
         sel.map(|s| oms::real_trustworthy_length(&p.samples[s.index], truth, cfg.oms.e_max));
+    let oms_sigma = sel.and_then(|s| Some((s.index, &p.sigma.as_ref()?[s.index])));
+    let oms_scores = oms_sigma.map(|(i, sig)| conformal::frame_scores(&p.samples[i], sig, truth));
+    let oms_sigma = oms_sigma.map(|(i, sig)| {
+        conformal::mean_radii(sig, p.samples[i].joints(), &vec![1.0; cfg.predicted])
+    });
     let mut covered = None;
     let mut nll_sum = None;
     let mut sigma_mean = None;
@@ -196,6 +208,8 @@ fn record(
         coords,
         nll_sum,
         sigma_mean,
+        oms_scores,
+        oms_sigma,
     })
 }
 
@@ -445,6 +459,86 @@ pub fn summarize(records: &[WindowRecord], step_ms: f64) -> Option<UncertaintySu
     })
 }
 
+/// The coverage of one region per predicted frame, over the windows the
+/// UMD accepted (all, for an uncalibrated model).
+#[derive(Clone, Debug, Serialize)]
+pub struct RegionCoverage {
+    /// The region: `conformal α = a` or `gaussian λ = l`.
+    pub region: String,
+    /// Its promise: 1 − α (conformal), or the share the Gaussian reading of
+    /// every joint within λσ would give (not a guarantee).
+    pub target: Option<f64>,
+    /// Per predicted frame, the share of windows with every joint inside.
+    pub per_frame: Vec<f64>,
+    /// The smallest and largest of `per_frame`.
+    pub min: f64,
+    /// See `min`.
+    pub max: f64,
+    /// The share of windows whose T* from this region's radii is at most
+    /// the real trustworthy length (conservative).
+    pub t_star_conservative: f64,
+    /// Mean T* from these radii, ms.
+    pub t_star_mean_ms: f64,
+}
+
+/// The conformal regions' coverage (every level of `cal`) beside λσ's, per
+/// predicted frame, on the records whose D is below `umd_threshold`, with
+/// T* from each region's radii against `e_max`; also the windows used.
+pub fn region_coverage(
+    records: &[WindowRecord],
+    cal: Option<&ConformalCalibration>,
+    lambda: f64,
+    e_max: f64,
+    umd_threshold: Option<f64>,
+    step_ms: f64,
+) -> (usize, Vec<RegionCoverage>) {
+    let rs: Vec<(&[f64], &[f64], usize)> = records
+        .iter()
+        .filter(|r| match (umd_threshold, r.d) {
+            (Some(t), Some(d)) => d < t,
+            _ => true,
+        })
+        .filter_map(|r| Some((r.oms_scores.as_deref()?, r.oms_sigma.as_deref()?, r.t_real?)))
+        .collect();
+    let frames = rs.first().map_or(0, |r| r.0.len());
+    let region = |name: String, target: Option<f64>, factor: &dyn Fn(usize) -> f64| {
+        let per_frame: Vec<f64> = (0..frames)
+            .map(|h| {
+                rs.iter().filter(|r| r.0[h] <= factor(h)).count() as f64 / rs.len().max(1) as f64
+            })
+            .collect();
+        let t_star = |r: &(&[f64], &[f64], usize)| {
+            let radii: Vec<f64> = r.1.iter().enumerate().map(|(h, s)| factor(h) * s).collect();
+            conformal::trustworthy_length(&radii, e_max)
+        };
+        let conservative = rs.iter().filter(|r| t_star(r) <= r.2).count();
+        RegionCoverage {
+            region: name,
+            target,
+            min: per_frame.iter().copied().fold(f64::INFINITY, f64::min),
+            max: per_frame.iter().copied().fold(0.0, f64::max),
+            per_frame,
+            t_star_conservative: conservative as f64 / rs.len().max(1) as f64,
+            t_star_mean_ms: rs.iter().map(|r| t_star(r) as f64).sum::<f64>() * step_ms
+                / rs.len().max(1) as f64,
+        }
+    };
+    let mut out = Vec::new();
+    if let Some(cal) = cal {
+        for (a, f) in cal.alphas.iter().zip(&cal.factors) {
+            out.push(region(
+                format!("conformal alpha = {a}"),
+                Some(1.0 - a),
+                &|h| f.get(h).copied().unwrap_or(f64::INFINITY),
+            ));
+        }
+    }
+    out.push(region(format!("gaussian lambda = {lambda}"), None, &|_| {
+        lambda
+    }));
+    (rs.len(), out)
+}
+
 /// AUROC of separating `positives` (held-out) from `negatives` (trained)
 /// by larger D: the probability that a random positive scores above a random
 /// negative (ties count half).
@@ -502,7 +596,33 @@ mod tests {
             coords: 0,
             nll_sum: None,
             sigma_mean: None,
+            oms_scores: Some(vec![d; 2]),
+            oms_sigma: Some(vec![0.01; 2]),
         }
+    }
+
+    #[test]
+    fn a_region_covers_the_windows_whose_score_is_within_its_factor() {
+        // Scores 1..=4 on two frames; t_real 2 frames.
+        let mut rs: Vec<WindowRecord> = (1..=4)
+            .map(|k| rec("walking", 0.0, 0.0, 0.0, k as f64))
+            .collect();
+        for r in &mut rs {
+            r.t_real = Some(2);
+        }
+        let (n, regions) = region_coverage(&rs, None, 2.5, 0.2, None, 40.0);
+        assert_eq!(n, 4);
+        assert_eq!(regions.len(), 1);
+        assert_eq!(regions[0].per_frame, vec![0.5, 0.5]);
+        // λ|σ| = 0.025 < 0.2: T* = 2 frames, never past the real 2.
+        assert_eq!(
+            (regions[0].t_star_conservative, regions[0].t_star_mean_ms),
+            (1.0, 80.0)
+        );
+        // The UMD keeps D < 3.5 (here d is the score too): 3 windows.
+        let (n, regions) = region_coverage(&rs, None, 2.5, 0.2, Some(3.5), 40.0);
+        assert_eq!(n, 3);
+        assert!((regions[0].per_frame[0] - 2.0 / 3.0).abs() < 1e-12);
     }
 
     #[test]

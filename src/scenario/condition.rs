@@ -477,7 +477,8 @@ impl Forecaster {
             (_, Some((prediction, selection))) => {
                 let f = self
                     .learned_obstacles(obs, &prediction, selection)
-                    .map(|f| f.advanced(self.lag));
+                    .map(|f| f.advanced(self.lag))
+                    .and_then(|f| self.conformal_region(f));
                 person.prediction = Some(match self.lag {
                     0 => prediction,
                     lag => prediction.advance(lag),
@@ -502,6 +503,24 @@ impl Forecaster {
             ),
         };
         (forecast, person)
+    }
+
+    /// The gated OMS sample's forecast with the selector's conformal
+    /// factors in place of λ, where it has them (indexed from now, as the
+    /// forecast is once advanced); any other forecast as it is.
+    fn conformal_region(&self, f: HumanForecast) -> Result<HumanForecast, NoForecast> {
+        match (self.recipe.obstacles, &self.selector) {
+            (
+                ObstacleRule::GatedOmsSample,
+                Some(Selector {
+                    conformal: Some(factors),
+                    ..
+                }),
+            ) => f
+                .with_radius_factors(factors.clone())
+                .map_err(|e| NoForecast::Failed(e.to_string())),
+            _ => Ok(f),
+        }
     }
 
     /// Runs the learned model on everyone at once (person `i` with the

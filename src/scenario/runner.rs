@@ -23,7 +23,7 @@ use super::error::{OrRunError, RunError, Source};
 use super::metrics::EpisodeMetrics;
 use super::observer::{Observer, PoseSensor, true_future};
 use super::scene::{Arm, build_world, load_arm, load_environment, load_people, person_seed};
-use super::spec::{ScenarioSpec, UmdFallback};
+use super::spec::{Inflation, ScenarioSpec, UmdFallback};
 use super::speed_profile::SpeedProfile;
 use super::tally::{EpisodeEnd, EpisodeTally, ReplanTally};
 use super::task::TaskTracker;
@@ -602,6 +602,7 @@ fn forecaster(
                     e_max: spec.predictor.e_max_m,
                     ..OmsConfig::default()
                 },
+                conformal: conformal_factors(spec, m.meta()).map_err(model_error)?,
             })
         }
         _ => None,
@@ -616,6 +617,45 @@ fn forecaster(
     )
     .with_latency_frames(latency_frames(spec.sensing.latency_s));
     Ok((forecaster, warnings))
+}
+
+/// The conformal factors of a `conformal` scenario, indexed from now (the
+/// calibration's from the observation, `sensing.latency_s` later), for
+/// `planner.waypoints` frames; `None` for `gaussian`. Refuses a model
+/// without a conformal calibration, or one too short for the horizon.
+fn conformal_factors(
+    spec: &ScenarioSpec,
+    meta: &crate::predict::model_file::ModelMeta,
+) -> Result<Option<Arc<[f64]>>, String> {
+    if spec.predictor.inflation != Inflation::Conformal {
+        return Ok(None);
+    }
+    let model = spec.predictor.model_path();
+    let cal = meta.conformal.as_ref().ok_or_else(|| {
+        format!(
+            "{}: predictor.inflation = \"conformal\" but the model has no conformal calibration; run `safehri calibrate` on it (on subjects it was not trained on)",
+            model.display()
+        )
+    })?;
+    let factors = cal.factors_at(spec.predictor.alpha).ok_or_else(|| {
+        format!(
+            "{}: no conformal factors at predictor.alpha = {} (calibrated: {:?})",
+            model.display(),
+            spec.predictor.alpha,
+            cal.alphas
+        )
+    })?;
+    let lag = latency_frames(spec.sensing.latency_s);
+    let need = lag + spec.planner.waypoints;
+    if factors.len() < need {
+        return Err(format!(
+            "{}: its conformal factors cover {} predicted frames; planner.waypoints = {} with a latency of {lag} frames needs {need}",
+            model.display(),
+            factors.len(),
+            spec.planner.waypoints
+        ));
+    }
+    Ok(Some(factors[lag..need].into()))
 }
 
 /// A warning when the scenario observes people more noisily than the UMD

@@ -383,6 +383,17 @@ pub enum UmdFallback {
     ConstantVelocity,
 }
 
+/// How a Bayesian forecast's σ becomes the planner's region.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Inflation {
+    /// λσ (the paper's; λ = `predictor.lambda`).
+    #[default]
+    Gaussian,
+    /// The conformal factor of each frame at `predictor.alpha`.
+    Conformal,
+}
+
 /// The motion predictor.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -399,9 +410,19 @@ pub struct PredictorSpec {
     /// Sampled futures per prediction.
     #[serde(default = "default_samples")]
     pub samples: usize,
-    /// Inflation factor λ on σ.
+    /// Inflation factor λ on σ (`inflation = "gaussian"`).
     #[serde(default = "default_lambda")]
     pub lambda: f64,
+    /// How `bnn-oms` turns the selected sample's σ into a region: `gaussian`
+    /// (λσ, the paper's) or `conformal` (the model's calibrated factor per
+    /// frame at `alpha`, [`crate::predict::conformal`]; T* from the same
+    /// radii).
+    #[serde(default)]
+    pub inflation: Inflation,
+    /// Miscoverage α of the conformal region: one of the levels `safehri
+    /// calibrate` fits ([`crate::predict::conformal::ALPHAS`]; default 0.05).
+    #[serde(default = "default_alpha")]
+    pub alpha: f64,
     /// Trust threshold e_max for T*, metres.
     #[serde(default = "default_e_max")]
     pub e_max_m: f64,
@@ -417,6 +438,8 @@ impl Default for PredictorSpec {
             seq2seq_model: None,
             samples: default_samples(),
             lambda: default_lambda(),
+            inflation: Inflation::default(),
+            alpha: default_alpha(),
             e_max_m: default_e_max(),
             umd_fallback: UmdFallback::default(),
         }
@@ -545,6 +568,9 @@ fn default_samples() -> usize {
 }
 fn default_lambda() -> f64 {
     1.28
+}
+fn default_alpha() -> f64 {
+    0.05
 }
 fn default_e_max() -> f64 {
     0.20

@@ -75,7 +75,8 @@ pub fn fit_clips(clips: &[(String, Motion)], frames: usize) -> FittedReach {
         let e = TravelEnvelope::farthest_in(m, frames);
         envelope = Some(envelope.map_or(e, |acc| acc.max(&e)));
     }
-    let e = envelope.unwrap_or_else(|| TravelEnvelope::farthest_in(&Motion::new(17, vec![]), frames));
+    let e =
+        envelope.unwrap_or_else(|| TravelEnvelope::farthest_in(&Motion::new(17, vec![]), frames));
     FittedReach {
         clips: clips.len(),
         speed,
@@ -115,7 +116,8 @@ mod tests {
             17,
             (0..10)
                 .flat_map(|t| {
-                    (0..17).map(move |j| nalgebra::Vector3::new(0.04 * t as f64, 0.05 * j as f64, 1.0))
+                    (0..17)
+                        .map(move |j| nalgebra::Vector3::new(0.04 * t as f64, 0.05 * j as f64, 1.0))
                 })
                 .collect(),
         );

@@ -38,9 +38,9 @@
 //! its settling (measured against `settle_s`).
 
 pub mod braking;
+pub mod fit;
 pub mod fixed;
 pub mod margin;
-pub mod fit;
 pub mod premise;
 pub mod reach;
 pub mod ssm;

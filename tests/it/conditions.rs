@@ -143,6 +143,7 @@ pub(crate) fn condition_input(
 ) -> PlanInput {
     let model = prediction.map(|p| Arc::new(Fixed(p.clone())) as Arc<dyn Predictor>);
     let selector = Selector {
+        conformal: None,
         umd_threshold: if accept {
             f64::INFINITY
         } else {
@@ -227,4 +228,58 @@ fn a_latency_is_compensated_by_forecasting_from_the_observations_time() {
             "{condition}"
         );
     }
+}
+
+#[test]
+fn a_conformal_selector_inflates_by_its_factors_and_takes_t_star_from_their_radii() {
+    use safehri::plan::obstacles::PredictedObstacles;
+    let observed = standing(1.5, 0.0, 10);
+    let future = standing(1.5, 0.0, 50);
+    // σ of 2 cm per coordinate: |σ| = 3.46 cm per joint.
+    let sigma = 0.02;
+    let prediction = Prediction {
+        sigma: Some(vec![vec![Vector3::new(sigma, sigma, sigma); 50 * 17]]),
+        ..Prediction::deterministic(future)
+    };
+    // Factors growing from 1 to 10.8 per frame (0.2 a frame).
+    let factors: Arc<[f64]> = (0..50).map(|k| 1.0 + 0.2 * k as f64).collect();
+    let forecast = |conformal: Option<Arc<[f64]>>| {
+        let selector = Selector {
+            umd_threshold: f64::INFINITY,
+            umd: Default::default(),
+            oms: OmsConfig::default(),
+            conformal,
+        };
+        Forecaster::new(
+            Condition::BnnOms,
+            Some(Arc::new(Fixed(prediction.clone())) as Arc<dyn Predictor>),
+            1,
+            Some(selector),
+            DEFAULT_WAYPOINTS,
+            Fallback::default(),
+        )
+        .forecast(std::slice::from_ref(&observed), |_, _| observed.clone(), 0)
+        .unwrap()
+    };
+    let gaussian = forecast(None);
+    let conformal = forecast(Some(factors.clone()));
+    let joint = sigma * 3f64.sqrt();
+    // T*: the longest run with factor · |σ| < e_max = 0.2 m: factor < 5.77,
+    // frames 0..=23; λσ (1.28 · 3.46 cm) trusts all 50.
+    let t_star = |f: &safehri::scenario::condition::ConditionForecast| {
+        f.people[0].selection.unwrap().pick.trustworthy_frames
+    };
+    assert_eq!(t_star(&gaussian), 50);
+    let expected = factors.iter().take_while(|f| *f * joint < 0.2).count();
+    assert_eq!(t_star(&conformal), expected);
+    assert_eq!(expected, 24);
+    let obstacles = |f: &safehri::scenario::condition::ConditionForecast| {
+        let forecasts = f.input.forecasts.as_ref().unwrap();
+        PredictedObstacles::build(forecasts, &Default::default(), DEFAULT_WAYPOINTS).unwrap()
+    };
+    let (g, c) = (obstacles(&gaussian), obstacles(&conformal));
+    // Frame 10 (a trusted one): the torso grows by factor · |σ| over its body radius.
+    let body = g.frames[10][1].radius - 1.28 * joint;
+    assert!((c.frames[10][1].radius - body - factors[9] * joint).abs() < 1e-9);
+    assert_eq!(c.trusted, expected);
 }

@@ -597,3 +597,29 @@ fn too_many_people_or_people_inside_each_other_are_refused() {
         "the error names the people and the file: {err}"
     );
 }
+
+#[test]
+fn conformal_inflation_needs_a_conformal_calibration_and_runs_with_one() {
+    use safehri::scenario::spec::Inflation;
+    let mut spec = demo(2.0);
+    spec.predictor.inflation = Inflation::Conformal;
+    // fmp-default has a UMD threshold and σ factor but no conformal factors.
+    let err = setup_error(&spec, Condition::BnnOms).to_string();
+    assert!(
+        err.contains("no conformal calibration") && err.contains("safehri calibrate"),
+        "{err}"
+    );
+    // mlp-default was calibrated on S9, which it never trained on.
+    spec.predictor.model = Some(root().join("models/mlp-default"));
+    let conformal = episode(&spec, Condition::BnnOms, 1, &EpisodeOptions::default());
+    spec.predictor.inflation = Inflation::Gaussian;
+    let gaussian = episode(&spec, Condition::BnnOms, 1, &EpisodeOptions::default());
+    assert!(conformal.replans > 0);
+    // The conformal radii (4-7 σ) trust fewer frames than λσ (1.28 σ).
+    assert!(
+        conformal.t_star_mean_s < gaussian.t_star_mean_s,
+        "T* {} s (conformal) against {} s (gaussian)",
+        conformal.t_star_mean_s,
+        gaussian.t_star_mean_s
+    );
+}

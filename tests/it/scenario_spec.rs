@@ -473,13 +473,45 @@ fn a_bad_body_region_table_names_its_key() {
 #[test]
 fn a_bad_travel_envelope_is_refused_at_its_entry() {
     let table = |trunk: &str, arms: &str| {
-        format!("{MINIMAL}[shield.travel]\ntrunk_m = [{trunk}]\narms_m = [{arms}]\nlegs_m = [0.3, 0.5]\n")
+        format!(
+            "{MINIMAL}[shield.travel]\ntrunk_m = [{trunk}]\narms_m = [{arms}]\nlegs_m = [0.3, 0.5]\n"
+        )
     };
-    refused_at(&table("0.2, 0.1", "0.2, 0.4"), "shield.travel.trunk_m[1]", "cannot be shorter");
-    refused_at(&table("0.2, 0.3", "0.2"), "shield.travel.arms_m", "as many as trunk_m (2)");
-    refused_at(&table("0.2, nan", "0.2, 0.4"), "shield.travel.trunk_m[1]", "metres");
+    refused_at(
+        &table("0.2, 0.1", "0.2, 0.4"),
+        "shield.travel.trunk_m[1]",
+        "cannot be shorter",
+    );
+    refused_at(
+        &table("0.2, 0.3", "0.2"),
+        "shield.travel.arms_m",
+        "as many as trunk_m (2)",
+    );
+    refused_at(
+        &table("0.2, nan", "0.2, 0.4"),
+        "shield.travel.trunk_m[1]",
+        "metres",
+    );
     refused_at(&table("", ""), "shield.travel.trunk_m", "give 1 to 50");
     let ok = parse(&table("0.2, 0.3", "0.2, 0.4")).unwrap();
     let e = ok.shield.travel.unwrap().envelope();
-    assert_eq!((e.len, e.trunk[1], e.upper_body[1], e.legs[0]), (2, 0.3, 0.4, 0.3));
+    assert_eq!(
+        (e.len, e.trunk[1], e.upper_body[1], e.legs[0]),
+        (2, 0.3, 0.4, 0.3)
+    );
+}
+
+#[test]
+fn a_conformal_level_that_calibrate_does_not_fit_is_refused() {
+    refused_at(
+        &format!("{MINIMAL}[predictor]\ninflation = \"conformal\"\nalpha = 0.03\n"),
+        "predictor.alpha",
+        "the levels `safehri calibrate` fits",
+    );
+    let ok = parse(&format!(
+        "{MINIMAL}[predictor]\ninflation = \"conformal\"\nalpha = 0.1\n"
+    ))
+    .unwrap();
+    assert_eq!(ok.predictor.alpha, 0.1);
+    assert!(parse(&format!("{MINIMAL}[predictor]\ninflation = \"wide\"\n")).is_err());
 }

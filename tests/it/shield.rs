@@ -14,8 +14,8 @@ use safehri::robot::MotorCommand;
 use safehri::robot::RobotModel;
 use safehri::scenario::runner::{RunContext, human_motion};
 use safehri::scenario::{Episode, EpisodeMetrics, ScenarioSpec};
-use safehri::shield::fixed::FixedGeometry;
 use safehri::shield::fit::fit_reach;
+use safehri::shield::fixed::FixedGeometry;
 use safehri::shield::reach::{FIRST_ARM_SEGMENT, FIRST_LEG_SEGMENT, SpeedBounds, TravelEnvelope};
 use safehri::shield::{Shield, ShieldDecision};
 use safehri::shield::{ShieldConfig, ShieldRule};
@@ -652,7 +652,10 @@ fn the_suites_speed_bounds_are_fitted_on_the_training_subjects() {
                 fastest.upper_body,
                 fastest.legs
             );
-            let table = b.travel.as_ref().expect("the suites give a travel envelope");
+            let table = b
+                .travel
+                .as_ref()
+                .expect("the suites give a travel envelope");
             assert_eq!(table.step_s, fit.step_s);
             for ((key, bound), fitted) in table.groups().into_iter().zip(&fit.travel) {
                 assert_eq!(bound.len(), fitted.len(), "{}: {key}", s.display());

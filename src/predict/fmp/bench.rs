@@ -83,6 +83,7 @@ pub fn random_predictor(
         umd: None,
         oms: OmsConfig::default(),
         sigma_calibration: None,
+        conformal: None,
         training: Default::default(),
         validation: None,
     };

@@ -36,6 +36,9 @@ pub struct OnnxCalibration {
     /// The σ factor.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_calibration: Option<SigmaCalibration>,
+    /// The conformal factors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conformal: Option<crate::predict::conformal::ConformalCalibration>,
 }
 
 /// Reads the calibration file of an ONNX model when there is one; refuses
@@ -94,6 +97,7 @@ pub fn write_calibration(onnx: &Path, meta: &ModelMeta) -> Result<PathBuf, Model
         umd: meta.umd.clone(),
         oms: meta.oms,
         sigma_calibration: meta.sigma_calibration.clone(),
+        conformal: meta.conformal.clone(),
     };
     crate::io::write_json(&path, &cal).map_err(|source| ModelFileError::Io {
         path: path.clone(),

@@ -386,6 +386,7 @@ impl OnnxNet {
             oms: calibration
                 .as_ref()
                 .map_or_else(OmsConfig::default, |c| c.oms),
+            conformal: calibration.as_ref().and_then(|c| c.conformal.clone()),
             sigma_calibration: calibration.and_then(|c| c.sigma_calibration),
             training: TrainingInfo {
                 subjects: c.train_subjects.clone(),

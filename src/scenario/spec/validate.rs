@@ -10,10 +10,10 @@ use super::{
     HumanSource, HumanSpec, PflSpec, PlannerSpec, PredictorSpec, ScenarioError, ScenarioSpec,
     SensingSpec, TaskSpec, TimingSpec, TravelSpec,
 };
-use crate::shield::reach::MAX_TRAVEL_FRAMES;
 use crate::motion::synth::bounds::{ANGLE_DEG, Bounds, COORDINATE_M, DURATION_S, SHIFT_S, SPAN_S};
 use crate::motion::synth::{SYNTHETIC_ACTIONS, SyntheticSet};
 use crate::scenario::condition::RunCondition;
+use crate::shield::reach::MAX_TRAVEL_FRAMES;
 use crate::sim::pfl::BodyRegion;
 
 /// A goal's tolerance, joint-space distance.
@@ -371,6 +371,19 @@ impl PredictorSpec {
     fn check(&self) -> Result<(), Problem> {
         count("predictor.samples", self.samples, SAMPLES)?;
         number("predictor.lambda", &LAMBDA, self.lambda)?;
+        if !crate::predict::conformal::ALPHAS
+            .iter()
+            .any(|a| (a - self.alpha).abs() < 1e-12)
+        {
+            return Err((
+                "predictor.alpha".into(),
+                format!(
+                    "is {}; expected one of {:?} (the levels `safehri calibrate` fits)",
+                    self.alpha,
+                    crate::predict::conformal::ALPHAS
+                ),
+            ));
+        }
         number("predictor.e_max_m", &E_MAX_M, self.e_max_m)
     }
 }

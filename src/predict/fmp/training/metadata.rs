@@ -38,6 +38,7 @@ pub(super) fn initial_meta(
         umd: None,
         oms: OmsConfig::default(),
         sigma_calibration: None,
+        conformal: None,
         training: TrainingInfo {
             subjects: config.subjects.clone(),
             actions: config.actions.clone(),
