@@ -188,6 +188,14 @@ TRAVEL_LEGS_M = [0.38, 0.69, 0.91, 1.12, 1.27, 1.45, 1.62, 1.76, 1.89, 1.96, 2.0
 # compared on the adversarial suite).
 SHIELD_CONDITIONS = ["reactive+shield", "bnn-oms+shield"]
 
+# The MLP suites: conditions and extra `[predictor]` keys (the model path
+# is relative to the suite files' folder).
+MLP_MODEL = "../../models/mlp-default"
+MLP_SUITES = {
+    "mlp": (["bnn-mean", "bnn-oms"], ""),
+    "mlp-conformal": (["bnn-oms"], 'inflation = "conformal"\nalpha = 0.05\n'),
+}
+
 # Extra bnn-oms episodes at these λ for the collision-rate / task-time front.
 SWEEP = "lambda_sweep = [0.5, 2.0, 3.0]\n"
 
@@ -244,6 +252,15 @@ def main():
         conditions = "conditions = [" + ", ".join(f'"{c}"' for c in SHIELD_CONDITIONS) + "]\n"
         (ROOT / f"{arm}-shield.toml").write_text(
             SUITE.format(arm=arm, group="shield", scenarios="\n".join(every), sweep=conditions))
+        # Every clip with the siMLPe-style MLP as the Bayesian model (trained
+        # on S1/S6/S7/S8, calibrated on S9), under λσ and under its
+        # conformal factors, beside the plain suites' FMP on the same
+        # encounters.
+        for group, (conds, extra) in MLP_SUITES.items():
+            tail = ("conditions = [" + ", ".join(f'"{c}"' for c in conds) + "]\n\n"
+                    f'[predictor]\nmodel = "{MLP_MODEL}"\n{extra}')
+            (ROOT / f"{arm}-{group}.toml").write_text(
+                SUITE.format(arm=arm, group=group, scenarios="\n".join(every), sweep=tail))
 
 
 if __name__ == "__main__":
