@@ -184,9 +184,9 @@ TRAVEL_LEGS_M = [0.38, 0.69, 0.91, 1.12, 1.27, 1.45, 1.62, 1.76, 1.89, 1.96, 2.0
 
 # The conditions of the `<arm>-shield` suites (every clip of the arm; merged
 # with the plain suites' episodes for the references): today's practice, the
-# paper's method under the `pfl` rule (the oracle and the `stop` rule are
+# paper's method and the oracle under the `pfl` rule (the `stop` rule is
 # compared on the adversarial suite).
-SHIELD_CONDITIONS = ["reactive+shield", "bnn-oms+shield"]
+SHIELD_CONDITIONS = ["reactive+shield", "bnn-oms+shield", "oracle+shield"]
 
 # The MLP suites: conditions and extra `[predictor]` keys (the model path
 # is relative to the suite files' folder).
