@@ -393,6 +393,24 @@ fn print_trained(
     if let Some(r) = t.rejection_rate {
         println!("UMD rejects {:.2}% of these windows", 100.0 * r);
     }
+    for c in &t.oms {
+        let mm = |m: &safehri::experiment::stats::MeanInterval| {
+            format!(
+                "{:+.1} mm [{:+.1}, {:+.1}]",
+                1e3 * m.mean,
+                1e3 * m.lower,
+                1e3 * m.upper
+            )
+        };
+        println!(
+            "OMS pick at {} ms ({} windows, {} sequences): vs the sample mean {}, vs a blind pick {}",
+            c.horizon_ms,
+            c.windows,
+            c.vs_mean.n,
+            mm(&c.vs_mean),
+            mm(&c.vs_any)
+        );
+    }
     let (windows, regions) = &t.regions;
     println!(
         "regions of the OMS sample on the {windows} windows the UMD accepts (every joint inside; per predicted frame):"

@@ -1,7 +1,7 @@
 //! Statistics for comparing conditions: Wilson score intervals for rates
 //! and McNemar's exact test for paired yes/no outcomes.
 
-use statrs::distribution::{Binomial, ContinuousCDF, DiscreteCDF, Normal};
+use statrs::distribution::{Binomial, ContinuousCDF, DiscreteCDF, Normal, StudentsT};
 
 /// A proportion with its Wilson score interval.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -12,6 +12,48 @@ pub struct RateInterval {
     pub lower: f64,
     /// Upper end of the interval.
     pub upper: f64,
+}
+
+/// A mean with its Student-t interval and the number of values it rests on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MeanInterval {
+    /// The mean (0 without values).
+    pub mean: f64,
+    /// Lower end of the interval (the mean itself for one value).
+    pub lower: f64,
+    /// Upper end.
+    pub upper: f64,
+    /// Independent values.
+    pub n: usize,
+}
+
+/// The mean of `values` (taken as independent) with its two-sided Student-t
+/// interval at confidence `level`.
+pub fn mean_interval(values: &[f64], level: f64) -> MeanInterval {
+    let n = values.len();
+    if n == 0 {
+        return MeanInterval::default();
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return MeanInterval {
+            mean,
+            lower: mean,
+            upper: mean,
+            n,
+        };
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+        .map(|d| d.inverse_cdf(0.5 + level / 2.0))
+        .unwrap_or(f64::NAN);
+    let half = t * (var / n as f64).sqrt();
+    MeanInterval {
+        mean,
+        lower: mean - half,
+        upper: mean + half,
+        n,
+    }
 }
 
 /// Wilson score interval for `successes` out of `trials` at confidence
@@ -121,5 +163,18 @@ mod tests {
         let m = mcnemar_exact([(true, false), (false, true)]);
         assert!((m.p_value - 1.0).abs() < 1e-12);
         assert_eq!(mcnemar_exact([(true, true), (false, false)]).p_value, 1.0);
+    }
+
+    #[test]
+    fn a_mean_interval_is_the_t_interval() {
+        let m = mean_interval(&[1.0, 2.0, 3.0, 4.0], 0.95);
+        assert_eq!((m.mean, m.n), (2.5, 4));
+        // s = 1.291, t(3) = 3.182: half-width 2.054.
+        assert!(
+            (m.upper - m.mean - 3.182446 * 1.290994 / 2.0).abs() < 1e-4,
+            "{m:?}"
+        );
+        assert_eq!(mean_interval(&[], 0.95).n, 0);
+        assert_eq!(mean_interval(&[5.0], 0.95).lower, 5.0);
     }
 }

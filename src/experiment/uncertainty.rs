@@ -2,7 +2,10 @@
 //! (coverage, NLL, AUSE) and UMD rejection on the actions a model was trained
 //! on, then the UMD's AUROC against held-out subjects and actions.
 
+use serde::Serialize;
 use serde_json::{Value, json};
+
+use super::stats::{MeanInterval, mean_interval};
 
 use crate::motion::protocol::Protocol;
 use crate::motion::{ACTIONS, FrameConvention, JointSet, MotionSource};
@@ -40,6 +43,9 @@ pub struct TrainedActions {
     pub summary: UncertaintySummary,
     /// The share of windows the UMD rejects (with a calibrated model).
     pub rejection_rate: Option<f64>,
+    /// What the OMS pick buys over the sample mean and over a blind pick,
+    /// per horizon, with intervals over the sequences.
+    pub oms: Vec<OmsComparison>,
     /// The windows the UMD accepted (all, uncalibrated) and, on them, the
     /// coverage per predicted frame of the conformal regions of every
     /// calibrated level and of λσ, with T* from each region's radii.
@@ -76,6 +82,7 @@ impl Uncertainty {
         let mut v = json!({
             "summary": self.trained.summary,
             "regions": { "windows": self.trained.regions.0, "coverage": self.trained.regions.1 },
+        "oms": self.trained.oms,
         });
         if let Some(r) = self.trained.rejection_rate {
             v["rejection_rate_trained"] = json!(r);
@@ -86,6 +93,68 @@ impl Uncertainty {
         }
         v
     }
+}
+
+/// The OMS-selected sample's error against the sample mean's and a blind
+/// pick's at one horizon: mean differences (m; negative: the OMS pick is
+/// better) with 95% Student-t intervals over the sequences. Windows of one
+/// sequence overlap, so each sequence (subject, action, subaction) counts
+/// once, as the mean over its windows.
+#[derive(Clone, Debug, Serialize)]
+pub struct OmsComparison {
+    /// The horizon, ms.
+    pub horizon_ms: u32,
+    /// OMS − mean.
+    pub vs_mean: MeanInterval,
+    /// OMS − a blindly picked sample (the mean over samples of each one's error).
+    pub vs_any: MeanInterval,
+    /// Windows behind the sequence means.
+    pub windows: usize,
+}
+
+/// [`OmsComparison`] at each of `horizons_ms` (multiples of 40 ms within
+/// the records' frames) over the records with an OMS pick.
+pub fn oms_comparison(records: &[WindowRecord], horizons_ms: &[u32]) -> Vec<OmsComparison> {
+    use std::collections::BTreeMap;
+    horizons_ms
+        .iter()
+        .filter_map(|&ms| {
+            let h = (ms / 40).checked_sub(1)? as usize;
+            let mut by_sequence: BTreeMap<(&str, &str, u32), Vec<(f64, f64)>> = BTreeMap::new();
+            let mut windows = 0;
+            for r in records {
+                let (Some(oms), Some(any)) = (&r.err_oms, &r.err_any) else {
+                    continue;
+                };
+                let (Some(o), Some(a), Some(m)) = (oms.get(h), any.get(h), r.err_mean.get(h))
+                else {
+                    continue;
+                };
+                windows += 1;
+                by_sequence
+                    .entry((&r.subject, &r.action, r.subaction))
+                    .or_default()
+                    .push((o - m, o - a));
+            }
+            let means = |k: usize| -> Vec<f64> {
+                by_sequence
+                    .values()
+                    .map(|v| {
+                        v.iter()
+                            .map(|d| if k == 0 { d.0 } else { d.1 })
+                            .sum::<f64>()
+                            / v.len() as f64
+                    })
+                    .collect()
+            };
+            (windows > 0).then(|| OmsComparison {
+                horizon_ms: ms,
+                vs_mean: mean_interval(&means(0), 0.95),
+                vs_any: mean_interval(&means(1), 0.95),
+                windows,
+            })
+        })
+        .collect()
 }
 
 /// The model's calibrated UMD threshold, if any.
@@ -131,6 +200,7 @@ pub fn trained_actions(
         .ok_or_else(|| EvalError::Config("the predictor gives no σ".into()))?;
     let rejection_rate = threshold(predictor)
         .map(|t| table(&records, &[400, 1000, 2000], Scored::Mean, Some(t)).rejection_rate);
+    let oms = oms_comparison(&records, &[80, 160, 320, 400, 1000, 2000]);
     let regions = region_coverage(
         &records,
         meta.conformal.as_ref(),
@@ -140,6 +210,7 @@ pub fn trained_actions(
         40.0,
     );
     Ok(TrainedActions {
+        oms,
         regions,
         config,
         records,
@@ -201,4 +272,47 @@ pub fn uncertainty(
         Some(heldout(source, predictor, &trained, held)?)
     };
     Ok(Uncertainty { trained, heldout })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn window(action: &str, sub: u32, mean: f64, oms: f64, any: f64) -> WindowRecord {
+        WindowRecord {
+            subject: "S11".into(),
+            action: action.into(),
+            subaction: sub,
+            first_predicted: 50,
+            err_mean: vec![mean; 2],
+            err_oms: Some(vec![oms; 2]),
+            err_any: Some(vec![any; 2]),
+            d: None,
+            t_star: None,
+            t_real: None,
+            covered: None,
+            coords: 0,
+            nll_sum: None,
+            sigma_mean: None,
+            oms_scores: None,
+            oms_sigma: None,
+        }
+    }
+
+    #[test]
+    fn the_oms_comparison_counts_each_sequence_once() {
+        // Walking-1 has three windows, eating-1 one: two sequences.
+        let rs = [
+            window("walking", 1, 0.10, 0.12, 0.11),
+            window("walking", 1, 0.10, 0.12, 0.11),
+            window("walking", 1, 0.10, 0.12, 0.11),
+            window("eating", 1, 0.10, 0.10, 0.12),
+        ];
+        let c = oms_comparison(&rs, &[80, 400]);
+        assert_eq!(c.len(), 1, "400 ms is past the records' 2 frames");
+        assert_eq!((c[0].windows, c[0].vs_mean.n), (4, 2));
+        assert!((c[0].vs_mean.mean - 0.01).abs() < 1e-12);
+        assert!((c[0].vs_any.mean + 0.005).abs() < 1e-12);
+        assert!(c[0].vs_mean.lower < 0.0 && c[0].vs_mean.upper > 0.02);
+    }
 }
