@@ -32,6 +32,9 @@ OURS = [
     ("FMP, 22 joints, 64-sample mean (models/fmp-local-j22)", "fmp-local-j22"),
     ("FMP 22 joints + UMD (accepted windows)", "fmp-local-j22-umd"),
     ("FMP 22 joints + UMD + OMS", "fmp-local-j22-umd-oms"),
+    ("MLP (siMLPe-style), 22 joints, 64-sample mean (models/mlp-local-j22)", "mlp-local-j22"),
+    ("MLP 22 joints + UMD (accepted windows)", "mlp-local-j22-umd"),
+    ("MLP 22 joints + UMD + OMS", "mlp-local-j22-umd-oms"),
 ]
 
 

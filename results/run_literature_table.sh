@@ -46,5 +46,6 @@ if [ -d models/seq2seq-local-j22 ]; then
   "$B" eval --predictor models/seq2seq-local-j22 "${j32[@]}" --json "$D32/$s-seq2seq-local-j22.json"
 fi
 fmp_rows fmp-local-j22 "$D32" "${j32[@]}"
+fmp_rows mlp-local-j22 "$D32" "${j32[@]}"
 python3 results/literature_table.py "$D32" "$s" > "$D32/$s-table.md"
 cat "$D32/$s-table.md"
