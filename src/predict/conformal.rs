@@ -119,13 +119,14 @@ pub fn conformal_quantile(sorted: &[f64], alpha: f64) -> Option<f64> {
     (rank <= n).then(|| sorted[rank - 1])
 }
 
-/// The 17 joints of a prediction with `joints` joints, as the planner
-/// reads them (all of a 17-joint model; [`JointSet::J17`] of a 32-joint one).
+/// The joints of a prediction with `joints` joints that the score reads:
+/// [`JointSet::J17`] of a 32-joint one (what the planner reads), every
+/// joint of any other (the runner's 17; a 22-joint literature model's own).
 fn planner_joints(joints: usize) -> Vec<usize> {
-    if joints == 17 {
-        (0..17).collect()
-    } else {
+    if joints == crate::motion::skeleton::JOINT_COUNT {
         JointSet::J17.indices().to_vec()
+    } else {
+        (0..joints).collect()
     }
 }
 

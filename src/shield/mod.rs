@@ -577,35 +577,18 @@ impl Shield {
         );
         // (time, proxies with their speed bounds) along the committed path:
         // now (the measured and the commanded rates), after the period, then
-        // the braking every half period.
-        let mut times = vec![t0, t0 + dt];
-        let mut configs = vec![q.to_vec(), q1.clone()];
-        let mut states = vec![
-            self.arm.moving_proxies(q, &[qd, &candidate.qd]),
-            self.arm.moving_proxies(&q1, &[&candidate.qd]),
-        ];
+        // the braking every half period, then (settling) the final
+        // configuration held until the arm is still. Each span is checked as
+        // soon as its end is known, so a failing fraction stops early.
         let h = 0.5 * dt;
-        let mut t = t0 + dt;
-        while t < braking.stop_time() {
-            t = (t + h).min(braking.stop_time());
-            let (bq, bqd) = braking.sample(t);
-            states.push(self.arm.moving_proxies(&bq, &[&bqd]));
-            configs.push(bq);
-            times.push(t);
-        }
         let settling = braking.settle > 0.0;
-        if settling {
-            // The settling at the final configuration: the arm is taken to
-            // move at the settling speed until it is still.
-            let last = states[states.len() - 1].clone();
-            states.push(last);
-            configs.push(configs[configs.len() - 1].clone());
-            times.push(braking.still_time());
-        }
-        for k in 0..states.len() - 1 {
-            let span = (times[k + 1] - times[k]).max(1e-9);
-            let settle_span = settling && k + 2 == states.len();
-            for (p, (a, b)) in states[k].iter().zip(&states[k + 1]).enumerate() {
+        let mut configs = vec![q.to_vec(), q1.clone()];
+        let mut prev = (t0, self.arm.moving_proxies(q, &[qd, &candidate.qd]));
+        let mut next = Some((t0 + dt, self.arm.moving_proxies(&q1, &[&candidate.qd])));
+        let mut settle_span = false;
+        while let Some((t_next, state_next)) = next.take() {
+            let span = (t_next - prev.0).max(1e-9);
+            for (p, (a, b)) in prev.1.iter().zip(&state_next).enumerate() {
                 let speed = match (settle_span, self.movable[p]) {
                     (true, true) => SETTLING_SPEED,
                     (true, false) => 0.0,
@@ -614,9 +597,22 @@ impl Shield {
                 if speed < STILL_PROXY_SPEED {
                     continue;
                 }
-                if !self.span_is_safe(a, speed, speed * span, times[k + 1], people) {
+                if !self.span_is_safe(a, speed, speed * span, t_next, people) {
                     return None;
                 }
+            }
+            prev = (t_next, state_next);
+            if t_next < braking.stop_time() {
+                let t = (t_next + h).min(braking.stop_time());
+                let (bq, bqd) = braking.sample(t);
+                next = Some((t, self.arm.moving_proxies(&bq, &[&bqd])));
+                configs.push(bq);
+            } else if settling && !settle_span {
+                // The settling at the final configuration: the arm is taken
+                // to move at the settling speed until it is still.
+                settle_span = true;
+                next = Some((braking.still_time(), prev.1.clone()));
+                configs.push(configs[configs.len() - 1].clone());
             }
         }
         Some((braking, configs))
