@@ -294,3 +294,58 @@ fn experiment_table2_on_the_synthetic_set_scores_every_row() {
     assert!(v["umd_threshold"].as_f64().unwrap() > 0.0);
     assert!(v["skipped"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn fit_reach_prints_a_shield_table_a_scenario_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("fit.json");
+    let out = safehri()
+        .args([
+            "fit-reach",
+            "--synthetic",
+            "--subjects",
+            "S1",
+            "--frames",
+            "10",
+            "--json",
+        ])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    let fit = super::common::read_json(&json);
+    assert_eq!(fit["travel"][0].as_array().unwrap().len(), 10);
+    // The printed keys, appended to the demo, make a valid scenario whose
+    // bounds are at or above the raw fit.
+    let demo = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/demo.toml"),
+    )
+    .unwrap();
+    let cut = demo
+        .find("[shield]")
+        .expect("the demo has a [shield] table");
+    let end = demo[cut + 1..]
+        .find("\n[")
+        .map_or(demo.len(), |k| cut + 1 + k);
+    let text = format!("{}{}{}", &demo[..cut], table, &demo[end..]);
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/fit-reach-test.toml");
+    let spec = safehri::scenario::ScenarioSpec::parse(&file, &text).unwrap();
+    let travel = spec.shield.travel.expect("a [shield.travel] table");
+    for (k, fitted) in fit["travel"][1].as_array().unwrap().iter().enumerate() {
+        assert!(travel.arms_m[k] >= fitted.as_f64().unwrap());
+    }
+    assert!(spec.shield.human_speed_m_s >= fit["speed"][1].as_f64().unwrap());
+    // Bad options are refused with the option's name.
+    let out = safehri()
+        .args(["fit-reach", "--synthetic", "--frames", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--frames 0"));
+}
