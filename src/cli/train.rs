@@ -330,14 +330,18 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
             100.0 * sc.target
         );
     }
-    if let Some(c) = &calibration.conformal {
+    if let Err(why) = &calibration.conformal {
+        println!("no conformal factors: {why}");
+    }
+    if let Ok(c) = &calibration.conformal {
         let at = |alpha: f64, ms: usize| {
             c.factors_at(alpha)
                 .and_then(|f| f.get(ms / 40 - 1))
                 .map_or("-".to_string(), |q| format!("{q:.2}"))
         };
         println!(
-            "conformal factors on the OMS sample's sigma ({} accepted windows, {} rejected by the UMD left out), alpha 0.05 at 80/400/1000/2000 ms: {} / {} / {} / {}",
+            "conformal factors on the OMS sample's sigma at alpha {:?} ({} accepted windows, {} rejected by the UMD left out), alpha 0.05 at 80/400/1000/2000 ms: {} / {} / {} / {}",
+            c.alphas,
             c.windows,
             c.rejected,
             at(0.05, 80),
@@ -350,13 +354,13 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
         let mut meta = meta;
         meta.umd = Some(cal);
         meta.sigma_calibration = calibration.sigma;
-        meta.conformal = calibration.conformal;
+        meta.conformal = calibration.conformal.ok();
         safehri::predict::onnx::write_calibration(&args.predictor, &meta)?
     } else {
         let mut meta = model_file::read_meta(&args.predictor)?;
         meta.umd = Some(cal);
         meta.sigma_calibration = calibration.sigma;
-        meta.conformal = calibration.conformal;
+        meta.conformal = calibration.conformal.ok();
         model_file::write_meta(&args.predictor, &meta)?;
         args.predictor.join(model_file::META_FILE)
     };

@@ -49,9 +49,9 @@ pub struct ConformalCalibration {
 }
 
 impl ConformalCalibration {
-    /// Fits the factors of every α in [`ALPHAS`] on `scores` (one row of
-    /// per-frame scores per window, all of one length). Errors when there
-    /// are too few windows for the smallest α (`⌈(n + 1)(1 − α)⌉ > n`) or a
+    /// Fits the factors of every α in [`ALPHAS`] that the windows allow
+    /// (`⌈(n + 1)(1 − α)⌉ ≤ n`) on `scores` (one row of per-frame scores
+    /// per window, all of one length). Errors when they allow none, or a
     /// score is not a number.
     pub fn fit(
         scores: &[Vec<f64>],
@@ -69,24 +69,32 @@ impl ConformalCalibration {
         if scores.iter().flatten().any(|s| s.is_nan()) {
             return Err("a conformal score is not a number (a σ of 0?)".into());
         }
-        let mut factors = vec![Vec::with_capacity(frames); ALPHAS.len()];
+        let alphas: Vec<f64> = ALPHAS
+            .iter()
+            .copied()
+            .filter(|&a| min_windows(a) <= scores.len())
+            .collect();
+        if alphas.is_empty() {
+            let largest = ALPHAS[ALPHAS.len() - 1];
+            return Err(format!(
+                "{} calibration windows are too few for any level: α = {largest} needs {}",
+                scores.len(),
+                min_windows(largest)
+            ));
+        }
+        let mut factors = vec![Vec::with_capacity(frames); alphas.len()];
         for h in 0..frames {
             let mut column: Vec<f64> = scores.iter().map(|s| s[h]).collect();
             column.sort_by(f64::total_cmp);
-            for (a, &alpha) in ALPHAS.iter().enumerate() {
-                let q = conformal_quantile(&column, alpha).ok_or_else(|| {
-                    format!(
-                        "{} calibration windows are too few for α = {alpha}: need at least {}",
-                        scores.len(),
-                        min_windows(alpha)
-                    )
-                })?;
+            for (a, &alpha) in alphas.iter().enumerate() {
+                let q =
+                    conformal_quantile(&column, alpha).expect("the level's windows were counted");
                 factors[a].push(q);
             }
         }
         Ok(ConformalCalibration {
             score: SCORE.into(),
-            alphas: ALPHAS.to_vec(),
+            alphas,
             factors,
             windows: scores.len(),
             rejected,
@@ -230,10 +238,14 @@ mod tests {
     }
 
     #[test]
-    fn too_few_windows_or_ragged_rows_are_refused() {
+    fn too_few_windows_fit_only_the_levels_they_allow_and_ragged_rows_are_refused() {
         let few: Vec<Vec<f64>> = (0..50).map(|i| vec![i as f64]).collect();
-        let e = ConformalCalibration::fit(&few, 0, vec![], SensorModel::default()).unwrap_err();
-        assert!(e.contains("too few for α = 0.01"), "{e}");
+        let c = ConformalCalibration::fit(&few, 0, vec![], SensorModel::default()).unwrap();
+        assert_eq!(c.alphas, vec![0.02, 0.05, 0.10, 0.20], "α = 0.01 needs 99");
+        assert!(c.factors_at(0.01).is_none());
+        let three: Vec<Vec<f64>> = (0..3).map(|i| vec![i as f64]).collect();
+        let e = ConformalCalibration::fit(&three, 0, vec![], SensorModel::default()).unwrap_err();
+        assert!(e.contains("too few for any level"), "{e}");
         let ragged = vec![vec![1.0], vec![1.0, 2.0]];
         assert!(ConformalCalibration::fit(&ragged, 0, vec![], SensorModel::default()).is_err());
     }

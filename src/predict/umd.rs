@@ -404,12 +404,9 @@ pub fn calibrate(
                 .map(|(s, _)| s.iter().flatten().map(|x| x / sc.scale).collect())
                 .collect();
             let rejected = d.len() - accepted.len();
-            Some(
-                ConformalCalibration::fit(&accepted, rejected, cfg.subjects.clone(), cfg.sensor)
-                    .map_err(|e| super::eval::EvalError::Config(format!("calibrate: {e}")))?,
-            )
+            ConformalCalibration::fit(&accepted, rejected, cfg.subjects.clone(), cfg.sensor)
         }
-        _ => None,
+        _ => Err("the model gives no σ".into()),
     };
     Ok(Calibration {
         conformal,
@@ -450,8 +447,9 @@ pub struct Calibration {
     pub d: Vec<f64>,
     /// The σ factor (None for a model without σ).
     pub sigma: Option<SigmaCalibration>,
-    /// The conformal factors on the OMS sample's σ (None without σ).
-    pub conformal: Option<ConformalCalibration>,
+    /// The conformal factors on the OMS sample's σ, or why there are none
+    /// (no σ, too few windows).
+    pub conformal: Result<ConformalCalibration, String>,
 }
 
 #[cfg(test)]

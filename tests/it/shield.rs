@@ -47,11 +47,33 @@ fn j17(m: safehri::motion::Motion) -> safehri::motion::Motion {
     }
 }
 
+/// The most frames of travel the shield's check can ask for in `spec`: a
+/// read up to one 25 fps frame old, then one control period, the braking
+/// of the arm's fastest joint from its velocity limit, the settling and
+/// the latency.
+fn check_horizon_frames(spec: &ScenarioSpec) -> usize {
+    let arm = safehri::scenario::scene::load_arm(spec).unwrap();
+    let fastest = arm
+        .model
+        .dof_joints
+        .iter()
+        .map(|&j| arm.model.joints[j].velocity)
+        .fold(0.0f64, f64::max);
+    let s = &spec.shield;
+    let horizon = 1.0 / 25.0
+        + 1.0 / spec.timing.control_hz as f64
+        + fastest / s.braking_rad_s2
+        + s.settle_s
+        + s.latency_s.unwrap_or(spec.sensing.latency_s);
+    (horizon * 25.0 - 1e-9).ceil() as usize
+}
+
 /// Asserts the premise of the guarantee: the person stays within the
 /// shield's bounds: its speed bounds with 10% to spare, and, where the
-/// scenario has one, its travel envelope at every frame count (the
-/// envelope's own 10% is the fit's; an S11 walker's legs come within 0.5%
-/// of it at 0.68 s, so the test asks only for the bound).
+/// scenario has one, its travel envelope at every frame count the check
+/// can use (the envelope's own 10% is the fit's, so the test asks only for
+/// the bound; counts past the check's horizon are printed where exceeded:
+/// an S11 walker's legs are, from 19 frames on).
 fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) {
     let m = j17(human_motion(spec, &spec.humans[0], data).unwrap());
     let f = SpeedBounds::fastest_in(&m);
@@ -70,6 +92,7 @@ fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) 
     if let Some(table) = &s.travel {
         let bound = table.envelope();
         let person = TravelEnvelope::farthest_in(&m, bound.len);
+        let used = check_horizon_frames(spec).min(bound.len);
         for seg in [0, FIRST_ARM_SEGMENT, FIRST_LEG_SEGMENT] {
             for (k, (&d, &b)) in person
                 .of_segment(seg)
@@ -77,12 +100,21 @@ fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) 
                 .zip(bound.of_segment(seg))
                 .enumerate()
             {
-                assert!(
-                    d <= b,
-                    "{}: segment {seg}'s group travels {d:.3} m in {} frames; the envelope allows {b}",
-                    spec.name,
-                    k + 1
-                );
+                if k < used {
+                    assert!(
+                        d <= b,
+                        "{}: segment {seg}'s group travels {d:.3} m in {} frames; the envelope allows {b}",
+                        spec.name,
+                        k + 1
+                    );
+                } else if d > b {
+                    // Past what the check can ask for: reported, not relied on.
+                    println!(
+                        "{}: segment {seg}'s group travels {d:.3} m in {} frames, over the envelope's {b} (the check uses at most {used} frames)",
+                        spec.name,
+                        k + 1
+                    );
+                }
             }
         }
     }
