@@ -112,6 +112,9 @@ pub struct OmsComparison {
     pub windows: usize,
 }
 
+/// A sequence: subject, action, subaction.
+type SequenceKey<'a> = (&'a str, &'a str, u32);
+
 /// [`OmsComparison`] at each of `horizons_ms` (multiples of 40 ms within
 /// the records' frames) over the records with an OMS pick.
 pub fn oms_comparison(records: &[WindowRecord], horizons_ms: &[u32]) -> Vec<OmsComparison> {
@@ -120,7 +123,7 @@ pub fn oms_comparison(records: &[WindowRecord], horizons_ms: &[u32]) -> Vec<OmsC
         .iter()
         .filter_map(|&ms| {
             let h = (ms / 40).checked_sub(1)? as usize;
-            let mut by_sequence: BTreeMap<(&str, &str, u32), Vec<(f64, f64)>> = BTreeMap::new();
+            let mut by_sequence: BTreeMap<SequenceKey, Vec<(f64, f64)>> = BTreeMap::new();
             let mut windows = 0;
             for r in records {
                 let (Some(oms), Some(any)) = (&r.err_oms, &r.err_any) else {
