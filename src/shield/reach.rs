@@ -34,6 +34,17 @@ pub const FIRST_LEG_SEGMENT: usize = 9;
 /// (head, torso, pelvis) take the trunk's bound.
 pub const FIRST_ARM_SEGMENT: usize = 3;
 
+/// The body group of segment `s`: 0 trunk, 1 arms, 2 legs.
+fn group_of(s: usize) -> usize {
+    if s >= FIRST_LEG_SEGMENT {
+        2
+    } else if s >= FIRST_ARM_SEGMENT {
+        1
+    } else {
+        0
+    }
+}
+
 /// The speed bounds of a person, m/s: each sound on its own (a bound on
 /// every point of its segments), fitted on the training subjects for the
 /// suites.
@@ -64,12 +75,10 @@ impl SpeedBounds {
             let (a, b) = (capsules(&frame(t - 1)), capsules(&frame(t)));
             for (s, (x, y)) in a.iter().zip(&b).enumerate() {
                 let v = (y.a - x.a).norm().max((y.b - x.b).norm()) * crate::motion::FPS;
-                let slot = if s >= FIRST_LEG_SEGMENT {
-                    &mut fastest.legs
-                } else if s >= FIRST_ARM_SEGMENT {
-                    &mut fastest.upper_body
-                } else {
-                    &mut fastest.trunk
+                let slot = match group_of(s) {
+                    0 => &mut fastest.trunk,
+                    1 => &mut fastest.upper_body,
+                    _ => &mut fastest.legs,
                 };
                 *slot = slot.max(v);
             }
@@ -79,13 +88,7 @@ impl SpeedBounds {
 
     /// The bound of segment `s`.
     pub fn of_segment(&self, s: usize) -> f64 {
-        if s >= FIRST_LEG_SEGMENT {
-            self.legs
-        } else if s >= FIRST_ARM_SEGMENT {
-            self.upper_body
-        } else {
-            self.trunk
-        }
+        [self.trunk, self.upper_body, self.legs][group_of(s)]
     }
 }
 
@@ -167,24 +170,16 @@ impl TravelEnvelope {
     }
 
     fn group_mut(&mut self, s: usize) -> &mut [f64; MAX_TRAVEL_FRAMES] {
-        if s >= FIRST_LEG_SEGMENT {
-            &mut self.legs
-        } else if s >= FIRST_ARM_SEGMENT {
-            &mut self.upper_body
-        } else {
-            &mut self.trunk
+        match group_of(s) {
+            0 => &mut self.trunk,
+            1 => &mut self.upper_body,
+            _ => &mut self.legs,
         }
     }
 
     /// The group of segment `s`, its first `len` entries.
     pub fn of_segment(&self, s: usize) -> &[f64] {
-        let g = if s >= FIRST_LEG_SEGMENT {
-            &self.legs
-        } else if s >= FIRST_ARM_SEGMENT {
-            &self.upper_body
-        } else {
-            &self.trunk
-        };
+        let g = [&self.trunk, &self.upper_body, &self.legs][group_of(s)];
         &g[..self.len]
     }
 
