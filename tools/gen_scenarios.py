@@ -252,6 +252,11 @@ def main():
         conditions = "conditions = [" + ", ".join(f'"{c}"' for c in SHIELD_CONDITIONS) + "]\n"
         (ROOT / f"{arm}-shield.toml").write_text(
             SUITE.format(arm=arm, group="shield", scenarios="\n".join(every), sweep=conditions))
+        # The same under the `stop` rule (every point a person can reach still).
+        stop = "conditions = [" + ", ".join(
+            f'"{c.replace("+shield", "+shield-stop")}"' for c in SHIELD_CONDITIONS) + "]\n"
+        (ROOT / f"{arm}-shield-stop.toml").write_text(
+            SUITE.format(arm=arm, group="shield-stop", scenarios="\n".join(every), sweep=stop))
         # Every clip with the siMLPe-style MLP as the Bayesian model (trained
         # on S1/S6/S7/S8, calibrated on S9), under λσ and under its
         # conformal factors, beside the plain suites' FMP on the same
