@@ -282,24 +282,7 @@ mod tests {
     use super::*;
 
     fn window(action: &str, sub: u32, mean: f64, oms: f64, any: f64) -> WindowRecord {
-        WindowRecord {
-            subject: "S11".into(),
-            action: action.into(),
-            subaction: sub,
-            first_predicted: 50,
-            err_mean: vec![mean; 2],
-            err_oms: Some(vec![oms; 2]),
-            err_any: Some(vec![any; 2]),
-            d: None,
-            t_star: None,
-            t_real: None,
-            covered: None,
-            coords: 0,
-            nll_sum: None,
-            sigma_mean: None,
-            oms_scores: None,
-            oms_sigma: None,
-        }
+        crate::predict::uq_eval::test_record(action, sub, mean, oms, any, 0.0)
     }
 
     #[test]

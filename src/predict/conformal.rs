@@ -158,15 +158,23 @@ pub fn frame_scores(sample: &Motion, sigma: &[Vector3<f64>], truth: &Motion) -> 
         .collect()
 }
 
-/// Per frame, the mean over the planner's joints of `factor[h] · σ` of a
-/// sample's per-coordinate `sigma` (`joints` per frame): the region's mean
-/// radius, which T* holds against e_max.
-pub fn mean_radii(sigma: &[Vector3<f64>], joints: usize, factors: &[f64]) -> Vec<f64> {
+/// Per frame, the mean over the scored joints of a sample's joint σ (the
+/// norm of each joint's per-coordinate `sigma`, `joints` per frame).
+pub fn mean_sigma(sigma: &[Vector3<f64>], joints: usize) -> Vec<f64> {
     let idx = planner_joints(joints);
     sigma
         .chunks(joints)
+        .map(|frame| idx.iter().map(|&j| frame[j].norm()).sum::<f64>() / idx.len() as f64)
+        .collect()
+}
+
+/// Per frame, `factor[h]` times [`mean_sigma`]: the region's mean radius,
+/// which T* holds against e_max.
+pub fn mean_radii(sigma: &[Vector3<f64>], joints: usize, factors: &[f64]) -> Vec<f64> {
+    mean_sigma(sigma, joints)
+        .into_iter()
         .zip(factors)
-        .map(|(frame, f)| f * idx.iter().map(|&j| frame[j].norm()).sum::<f64>() / idx.len() as f64)
+        .map(|(s, f)| f * s)
         .collect()
 }
 

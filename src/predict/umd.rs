@@ -357,9 +357,14 @@ pub fn calibrate(
             })
         })
         .collect::<Result<_, _>>()?;
-    let parts: Vec<(f64, f64)> = per_window.iter().map(|w| w.0).collect();
-    let scores: Vec<Option<Vec<f64>>> = per_window.iter().map(|w| w.2.clone()).collect();
-    let terms: Vec<[f32; 3]> = per_window.into_iter().flat_map(|w| w.1).collect();
+    let mut parts: Vec<(f64, f64)> = Vec::with_capacity(per_window.len());
+    let mut scores: Vec<Option<Vec<f64>>> = Vec::with_capacity(per_window.len());
+    let mut terms: Vec<[f32; 3]> = Vec::new();
+    for (p, t, s) in per_window {
+        parts.push(p);
+        terms.extend(t);
+        scores.push(s);
+    }
     let median_of = |v: Vec<f64>| percentile_threshold(&v, 0.5).unwrap_or(0.0);
     let score = if cfg.root_relative {
         let pose_scale_m2 = median_of(parts.iter().map(|p| p.0).collect());

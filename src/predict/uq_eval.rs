@@ -158,9 +158,7 @@ fn record(
         sel.map(|s| oms::real_trustworthy_length(&p.samples[s.index], truth, cfg.oms.e_max));
     let oms_sigma = sel.and_then(|s| Some((s.index, &p.sigma.as_ref()?[s.index])));
     let oms_scores = oms_sigma.map(|(i, sig)| conformal::frame_scores(&p.samples[i], sig, truth));
-    let oms_sigma = oms_sigma.map(|(i, sig)| {
-        conformal::mean_radii(sig, p.samples[i].joints(), &vec![1.0; cfg.predicted])
-    });
+    let oms_sigma = oms_sigma.map(|(i, sig)| conformal::mean_sigma(sig, p.samples[i].joints()));
     let mut covered = None;
     let mut nll_sum = None;
     let mut sigma_mean = None;
@@ -507,11 +505,14 @@ pub fn region_coverage(
                 rs.iter().filter(|r| r.0[h] <= factor(h)).count() as f64 / rs.len().max(1) as f64
             })
             .collect();
-        let t_star = |r: &(&[f64], &[f64], usize)| {
-            let radii: Vec<f64> = r.1.iter().enumerate().map(|(h, s)| factor(h) * s).collect();
-            conformal::trustworthy_length(&radii, e_max)
-        };
-        let conservative = rs.iter().filter(|r| t_star(r) <= r.2).count();
+        let t_stars: Vec<usize> = rs
+            .iter()
+            .map(|r| {
+                let radii: Vec<f64> = r.1.iter().enumerate().map(|(h, s)| factor(h) * s).collect();
+                conformal::trustworthy_length(&radii, e_max)
+            })
+            .collect();
+        let conservative = t_stars.iter().zip(&rs).filter(|(t, r)| **t <= r.2).count();
         RegionCoverage {
             region: name,
             target,
@@ -519,8 +520,7 @@ pub fn region_coverage(
             max: per_frame.iter().copied().fold(0.0, f64::max),
             per_frame,
             t_star_conservative: conservative as f64 / rs.len().max(1) as f64,
-            t_star_mean_ms: rs.iter().map(|r| t_star(r) as f64).sum::<f64>() * step_ms
-                / rs.len().max(1) as f64,
+            t_star_mean_ms: t_stars.iter().sum::<usize>() as f64 * step_ms / rs.len().max(1) as f64,
         }
     };
     let mut out = Vec::new();
@@ -568,6 +568,37 @@ pub fn auroc(positives: &[f64], negatives: &[f64]) -> Option<f64> {
     Some((rank_sum - np * (np + 1.0) / 2.0) / (np * nn))
 }
 
+/// A two-frame record for tests: the three errors per frame, D and the
+/// conformal score both `d`, σ 1 cm.
+#[cfg(test)]
+pub(crate) fn test_record(
+    action: &str,
+    subaction: u32,
+    mean: f64,
+    oms: f64,
+    any: f64,
+    d: f64,
+) -> WindowRecord {
+    WindowRecord {
+        subject: "S11".into(),
+        action: action.into(),
+        subaction,
+        first_predicted: 50,
+        err_mean: vec![mean; 2],
+        err_oms: Some(vec![oms; 2]),
+        err_any: Some(vec![any; 2]),
+        d: Some(d),
+        t_star: None,
+        t_real: None,
+        covered: None,
+        coords: 0,
+        nll_sum: None,
+        sigma_mean: None,
+        oms_scores: Some(vec![d; 2]),
+        oms_sigma: Some(vec![0.01; 2]),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -581,24 +612,7 @@ mod tests {
     }
 
     fn rec(action: &str, mean: f64, oms: f64, any: f64, d: f64) -> WindowRecord {
-        WindowRecord {
-            subject: "S11".into(),
-            action: action.into(),
-            subaction: 1,
-            first_predicted: 50,
-            err_mean: vec![mean; 2],
-            err_oms: Some(vec![oms; 2]),
-            err_any: Some(vec![any; 2]),
-            d: Some(d),
-            t_star: None,
-            t_real: None,
-            covered: None,
-            coords: 0,
-            nll_sum: None,
-            sigma_mean: None,
-            oms_scores: Some(vec![d; 2]),
-            oms_sigma: Some(vec![0.01; 2]),
-        }
+        test_record(action, 1, mean, oms, any, d)
     }
 
     #[test]

@@ -394,13 +394,16 @@ impl Shield {
         let horizon = self.period + fastest_joint / self.decel + self.settle;
         let floor = SPEED_SCALES[SPEED_SCALES.len() - 1];
         let mut cap = 1.0f64;
+        let reaches: Vec<HumanReach> = poses
+            .iter()
+            .map(|pose| HumanReach::new(pose, 0.0, self.human_reach, self.measurement_margin))
+            .collect();
         for a in self.arm.moving_proxies(q, &[qd]) {
             if a.speed < STILL_PROXY_SPEED {
                 continue;
             }
             let r_robot = a.radius + self.tracking_margin;
-            for pose in poses {
-                let reach = HumanReach::new(pose, 0.0, self.human_reach, self.measurement_margin);
+            for reach in &reaches {
                 for (s, c) in reach.capsules.iter().enumerate() {
                     if a.speed <= self.clamping[s] {
                         continue;
