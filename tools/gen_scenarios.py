@@ -31,6 +31,9 @@ ARMS = {
             "{ position = [0.45, -0.35, 0.95] }",
             "{ position = [0.45, 0.35, 0.95] }",
         ],
+        # `safehri fit-settle` (results/shield/settle-fit-<arm>.json), the
+        # shield's default for this arm.
+        "settle": {"s": [0.05, 0.12, 0.23, 0.45, 0.63], "gain": [1.54, 1.31, 0.66, 0.51, 0.49], "floor": 0.005},
     },
     "ur5e": {
         "urdf": "../../../robots/ur5e_like.urdf",
@@ -39,6 +42,7 @@ ARMS = {
             "{ position = [0.45, -0.35, 0.95] }",
             "{ position = [0.45, 0.35, 0.95] }",
         ],
+        "settle": {"s": [0.05, 0.12, 0.23, 0.27], "gain": [1.08, 0.16, 0.14, 0.02], "floor": 0.005},
     },
 }
 
@@ -143,6 +147,14 @@ umd_fallback = "{fallback}"
 trunk_speed_m_s = {shield_trunk}
 human_speed_m_s = {shield_upper}
 leg_speed_m_s = {shield_legs}
+# How fast and how long the arm still moves after a commanded stop: in the
+# window ending settle_s[k] s after the stop, at most settle_gain[k] times
+# the fastest point's speed when it began to brake, plus the floor, m/s;
+# still after the last (`safehri fit-settle` on this arm, 10% to spare,
+# results/shield/settle-fit-{arm}.json).
+settle_gain = {settle_gain}
+settle_floor_m_s = {settle_floor}
+settle_s = {settle_s}
 
 [shield.travel]
 # The farthest any capsule point of the training subjects travels in 1 to
@@ -221,6 +233,8 @@ def main():
                         start=start, duration=duration, cx=cx, yaw=yaw, noise=noise,
                         shield_trunk=SHIELD_TRUNK_M_S, shield_upper=SHIELD_UPPER_M_S,
                         shield_legs=SHIELD_LEGS_M_S,
+                        settle_gain=a["settle"]["gain"], settle_floor=a["settle"]["floor"],
+                        settle_s=a["settle"]["s"],
                         travel_trunk=", ".join(map(str, TRAVEL_TRUNK_M)),
                         travel_arms=", ".join(map(str, TRAVEL_ARMS_M)),
                         travel_legs=", ".join(map(str, TRAVEL_LEGS_M)),

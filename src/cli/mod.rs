@@ -16,6 +16,7 @@ mod reach;
 mod replay;
 mod robot;
 mod scenario;
+mod settle;
 mod train;
 
 /// The command line.
@@ -62,6 +63,8 @@ enum Command {
     Calibrate(train::CalibrateArgs),
     /// Fits the shield's person bounds (speeds, travel envelope) on recorded subjects and prints them as a `[shield]` table.
     FitReach(reach::FitReachArgs),
+    /// Measures how fast and how long an arm still moves after the shield's commanded stop and prints it as `[shield]` keys.
+    FitSettle(settle::FitSettleArgs),
     /// Writes a model folder's weights, normalisation and calibration as JSON (for a PyTorch twin and ONNX export).
     ExportWeights(export::ExportWeightsArgs),
     /// The paper's experiments that need more than one `eval` (Table 1, uncertainty figures).
@@ -85,6 +88,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(args) => train::train(args),
         Command::Calibrate(args) => train::calibrate(args),
         Command::FitReach(args) => reach::fit_reach_command(args),
+        Command::FitSettle(args) => settle::fit_settle_command(args),
         Command::ExportWeights(args) => export::export_weights(args),
         Command::Experiment(cmd) => experiment::experiment(cmd),
     }

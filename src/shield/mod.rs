@@ -35,7 +35,7 @@
 //! is back under the bounds), the read's error ([`margin`], a union bound
 //! to a stated probability per episode), the arm's distance from the
 //! certified path (measured at every tick against `tracking_margin_m`) and
-//! its settling (measured against `settle_s`).
+//! its settling (measured against the bound it was verified with, [`settling`]).
 
 pub mod braking;
 pub mod fit;
@@ -43,6 +43,7 @@ pub mod fixed;
 pub mod margin;
 pub mod premise;
 pub mod reach;
+pub mod settling;
 pub mod ssm;
 
 use std::time::Instant;
@@ -59,10 +60,11 @@ use braking::Braking;
 use fixed::FixedGeometry;
 use premise::PremiseWatch;
 use reach::{HumanReach, ReachBounds, SpeedBounds};
+use settling::SettleModel;
 
 /// The fractions of the commanded velocity the shield tries, largest
 /// first; below the last it runs the failsafe.
-pub const SPEED_SCALES: [f64; 6] = [1.0, 0.8, 0.6, 0.4, 0.25, 0.1];
+pub const SPEED_SCALES: [f64; 7] = [1.0, 0.6, 0.35, 0.2, 0.1, 0.05, 0.025];
 
 /// A proxy slower than this is still, m/s (half the monitor's
 /// [`STILL_SPEED`], for the sampling's approximation).
@@ -72,13 +74,32 @@ const STILL_PROXY_SPEED: f64 = 0.5 * STILL_SPEED;
 /// point 1 m out at the monitor's [`STILL_SPEED`]).
 const SETTLED_RAD_S: f64 = 1e-3;
 
-/// What a settling arm's points are taken to move at, m/s: about the
-/// residual speeds seen after a commanded stop at the world's default motor
-/// gains (joint speeds up to 0.09 rad/s in the first 40 ms, then below
-/// 0.03 rad/s), and above the monitor's [`STILL_SPEED`], so the `stop`
-/// rule keeps a settling arm away from people. Every episode measures it
-/// ([`ShieldStats::settle_excess_ticks`]).
-pub const SETTLING_SPEED: f64 = 0.1;
+/// The settling windows' ends (s after the stop) and gains of the shipped
+/// Panda-like arm at the world's default motor gains, braking at 8 rad/s²
+/// under 50 Hz commands: `safehri fit-settle robots/panda_like.urdf
+/// --duration-quantile 0.95` (results/shield/settle-fit-panda.json), 10%
+/// to spare. Another arm measures its own (the UR5e-like arm's is in its
+/// scenarios).
+pub const PANDA_SETTLE_S: [f64; 5] = [0.05, 0.12, 0.23, 0.45, 0.63];
+/// The gains of [`PANDA_SETTLE_S`]'s windows.
+pub const PANDA_SETTLE_GAIN: [f64; 5] = [1.54, 1.31, 0.66, 0.51, 0.49];
+
+/// The Panda-like arm's settling ([`PANDA_SETTLE_S`], [`PANDA_SETTLE_GAIN`],
+/// [`SETTLE_FLOOR_M_S`]): the shield's default.
+pub fn panda_settling() -> SettleModel {
+    SettleModel {
+        floor_m_s: SETTLE_FLOOR_M_S,
+        steps: PANDA_SETTLE_S
+            .iter()
+            .zip(PANDA_SETTLE_GAIN)
+            .map(|(&until_s, gain)| settling::SettleStep { until_s, gain })
+            .collect(),
+    }
+}
+
+/// The residual speed the settling fit allows an arm that braked from rest,
+/// m/s: half the monitor's [`STILL_SPEED`].
+pub const SETTLE_FLOOR_M_S: f64 = 0.5 * STILL_SPEED;
 
 /// What the shield certifies about any contact with a person.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -94,7 +115,7 @@ pub enum ShieldRule {
 }
 
 /// A shield's settings (a scenario's `[shield]` with its defaults filled).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ShieldConfig {
     /// The person's speed bounds and travel envelope.
     pub reach: ReachBounds,
@@ -107,16 +128,16 @@ pub struct ShieldConfig {
     pub braking_rad_s2: f64,
     /// How far the arm may be from its command, m.
     pub tracking_margin_m: f64,
-    /// How long the arm may move after a commanded stop, s.
-    pub settle_s: f64,
+    /// How fast and how long the arm may move after a commanded stop.
+    pub settling: SettleModel,
     /// What a contact is certified to be.
     pub rule: ShieldRule,
 }
 
 impl Default for ShieldConfig {
     /// SaRA's 2 m/s (4 m/s for the legs), no latency, noise or margin
-    /// beyond the tracking's, the arm braking at 8 rad/s² and settling in
-    /// 0.2 s, the `pfl` rule.
+    /// beyond the tracking's, the arm braking at 8 rad/s² and settling as
+    /// the Panda-like arm does ([`PANDA_SETTLING`]), the `pfl` rule.
     fn default() -> Self {
         ShieldConfig {
             reach: ReachBounds::speed_only(SpeedBounds {
@@ -128,7 +149,7 @@ impl Default for ShieldConfig {
             measurement_margin_m: 0.0,
             braking_rad_s2: 8.0,
             tracking_margin_m: 0.03,
-            settle_s: 0.2,
+            settling: panda_settling(),
             rule: ShieldRule::Pfl,
         }
     }
@@ -184,8 +205,8 @@ pub struct ShieldStats {
     #[serde(default)]
     pub tracking_excess_ticks: usize,
     /// Control ticks in a failsafe's settling window with a proxy faster
-    /// than [`SETTLING_SPEED`], or after it with a proxy moving at all
-    /// (faster than the monitor's still speed).
+    /// than the settling bound it was verified with, or after it with a
+    /// proxy moving at all (faster than the monitor's still speed).
     #[serde(default)]
     pub settle_excess_ticks: usize,
     /// Times a person went over the speed bounds (onsets).
@@ -217,6 +238,8 @@ pub struct ShieldDecision {
 struct Failsafe {
     braking: Braking,
     scale: f64,
+    /// The fastest proxy speed the path's settling bound starts from, m/s.
+    braked_from: f64,
 }
 
 /// The shield of one episode.
@@ -227,7 +250,7 @@ pub struct Shield {
     movable: Vec<bool>,
     fixed: FixedGeometry,
     decel: f64,
-    settle: f64,
+    settling: SettleModel,
     tracking_margin: f64,
     period: f64,
     /// Certified transient contact speed per human segment, m/s.
@@ -292,7 +315,7 @@ impl Shield {
             movable,
             fixed,
             decel: config.braking_rad_s2,
-            settle: config.settle_s,
+            settling: config.settling.clone(),
             tracking_margin: config.tracking_margin_m,
             period: 1.0 / control_hz as f64,
             transient: limit(false),
@@ -391,7 +414,7 @@ impl Shield {
     /// profile).
     pub fn forecast_speed_cap(&self, q: &[f64], qd: &[f64], poses: &[[Point3<f64>; 17]]) -> f64 {
         let fastest_joint = qd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let horizon = self.period + fastest_joint / self.decel + self.settle;
+        let horizon = self.period + fastest_joint / self.decel + self.settling.duration_s();
         let floor = SPEED_SCALES[SPEED_SCALES.len() - 1];
         let mut cap = 1.0f64;
         let reaches: Vec<HumanReach> = poses
@@ -467,10 +490,20 @@ impl Shield {
                 let cmd = candidate(f);
                 // The arm settles after any motion, commanded or still ringing.
                 let moving = cmd.qd.iter().chain(qd).any(|v| v.abs() > SETTLED_RAD_S);
-                let settle = if moving { self.settle } else { 0.0 };
-                if let Some((braking, path)) = self.verify(t0, (q, qd), &cmd, settle, people) {
+                let settle = if moving {
+                    self.settling.duration_s()
+                } else {
+                    0.0
+                };
+                if let Some((braking, braked_from, path)) =
+                    self.verify(t0, (q, qd), &cmd, settle, people)
+                {
                     self.expected = Some(braking.q0.clone());
-                    self.failsafe = Some(Failsafe { braking, scale: f });
+                    self.failsafe = Some(Failsafe {
+                        braking,
+                        scale: f,
+                        braked_from,
+                    });
                     self.last_path = path;
                     self.taken_over = false;
                     if f < 1.0 {
@@ -493,6 +526,7 @@ impl Shield {
         let failsafe = self.failsafe.get_or_insert_with(|| Failsafe {
             braking: Braking::new(t0, q.to_vec(), vec![0.0; q.len()], 1.0, 0.0),
             scale: 0.0,
+            braked_from: 0.0,
         });
         let b = &failsafe.braking;
         if t0 < b.still_time() {
@@ -535,11 +569,10 @@ impl Shield {
         if let Some(f) = self.failsafe.as_ref().filter(|_| self.taken_over) {
             let b = &f.braking;
             if t0 >= b.stop_time() {
-                let limit = if t0 < b.still_time() {
-                    SETTLING_SPEED
-                } else {
-                    STILL_SPEED
-                };
+                let limit = self
+                    .settling
+                    .speed_at(t0 - b.stop_time(), f.braked_from)
+                    .max(STILL_SPEED);
                 let fastest = self
                     .arm
                     .moving_proxies(q, &[qd])
@@ -553,9 +586,9 @@ impl Shield {
         }
     }
 
-    /// The failsafe of `candidate` and the configurations checked, if the
-    /// path it commits to (one control period of the command, then braking
-    /// and settling) is verified.
+    /// The failsafe of `candidate`, the speed its settling bound starts from and the
+    /// configurations checked, if the path it commits to (one control
+    /// period of the command, then braking and settling) is verified.
     fn verify(
         &self,
         t0: f64,
@@ -563,7 +596,7 @@ impl Shield {
         candidate: &MotorCommand,
         settle: f64,
         people: &[HumanReach],
-    ) -> Option<(Braking, Vec<Vec<f64>>)> {
+    ) -> Option<(Braking, f64, Vec<Vec<f64>>)> {
         let dt = self.period;
         let q1: Vec<f64> = candidate
             .q
@@ -587,20 +620,38 @@ impl Shield {
         let settling = braking.settle > 0.0;
         let mut configs = vec![q.to_vec(), q1.clone()];
         let mut prev = (t0, self.arm.moving_proxies(q, &[qd, &candidate.qd]));
-        let mut next = Some((t0 + dt, self.arm.moving_proxies(&q1, &[&candidate.qd])));
-        let mut settle_span = false;
+        let first = self.arm.moving_proxies(&q1, &[&candidate.qd]);
+        // The settling bound scales with the fastest point the arm brakes
+        // from (now, measured or commanded, and at the braking start).
+        let braked_from = prev
+            .1
+            .iter()
+            .chain(&first)
+            .fold(0.0f64, |m, p| m.max(p.speed));
+        let mut next = Some((t0 + dt, first));
+        // The settling window being checked once the braking is over, and
+        // how far a settling point may have gone by its end.
+        let mut window: Option<usize> = None;
+        let mut settle_travel = 0.0;
         while let Some((t_next, state_next)) = next.take() {
             let span = (t_next - prev.0).max(1e-9);
+            let settle_speed = window.map(|k| self.settling.speed(k, braked_from));
+            if let Some(v) = settle_speed {
+                settle_travel += v * span;
+            }
             for (p, (a, b)) in prev.1.iter().zip(&state_next).enumerate() {
-                let speed = match (settle_span, self.movable[p]) {
-                    (true, true) => SETTLING_SPEED,
-                    (true, false) => 0.0,
-                    (false, _) => a.speed.max(b.speed),
+                let (speed, travel) = match (settle_speed, self.movable[p]) {
+                    (Some(v), true) => (v, settle_travel),
+                    (Some(_), false) => (0.0, 0.0),
+                    (None, _) => {
+                        let v = a.speed.max(b.speed);
+                        (v, v * span)
+                    }
                 };
                 if speed < STILL_PROXY_SPEED {
                     continue;
                 }
-                if !self.span_is_safe(a, speed, speed * span, t_next, people) {
+                if !self.span_is_safe(a, speed, travel, t_next, people) {
                     return None;
                 }
             }
@@ -610,15 +661,20 @@ impl Shield {
                 let (bq, bqd) = braking.sample(t);
                 next = Some((t, self.arm.moving_proxies(&bq, &[&bqd])));
                 configs.push(bq);
-            } else if settling && !settle_span {
-                // The settling at the final configuration: the arm is taken
-                // to move at the settling speed until it is still.
-                settle_span = true;
-                next = Some((braking.still_time(), prev.1.clone()));
-                configs.push(configs[configs.len() - 1].clone());
+            } else if settling {
+                // The settling at the final configuration, window by window:
+                // the arm is taken to move at each window's bound.
+                let k = window.map_or(0, |k| k + 1);
+                if let Some(step) = self.settling.steps.get(k) {
+                    window = Some(k);
+                    next = Some((braking.stop_time() + step.until_s, prev.1.clone()));
+                    if k == 0 {
+                        configs.push(configs[configs.len() - 1].clone());
+                    }
+                }
             }
         }
-        Some((braking, configs))
+        Some((braking, braked_from, configs))
     }
 
     /// Whether proxy `a`, moving at up to `speed` and at most `travel` m

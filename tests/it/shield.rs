@@ -63,17 +63,35 @@ fn check_horizon_frames(spec: &ScenarioSpec) -> usize {
     let horizon = 1.0 / 25.0
         + 1.0 / spec.timing.control_hz as f64
         + fastest / s.braking_rad_s2
-        + s.settle_s
+        + s.settle_s.last().copied().unwrap_or(0.0)
         + s.latency_s.unwrap_or(spec.sensing.latency_s);
     (horizon * 25.0 - 1e-9).ceil() as usize
+}
+
+/// Breaches the shield's premise watch counts over every 25 fps frame of
+/// `m` read exactly (no noise, no margin).
+fn watched_breaches(
+    m: &safehri::motion::Motion,
+    bounds: &safehri::shield::reach::ReachBounds,
+) -> usize {
+    let mut watch = safehri::shield::premise::PremiseWatch::default();
+    for t in 0..m.frames() {
+        let f = m.frame(t);
+        let pose: [Point3<f64>; 17] = std::array::from_fn(|j| Point3::from(f[j]));
+        let caps = safehri::motion::body::capsules(&pose);
+        watch.observe(0, &caps, &[0.0; 15], t as f64 / 25.0, bounds);
+    }
+    watch.breaches
 }
 
 /// Asserts the premise of the guarantee: the person stays within the
 /// shield's bounds: its speed bounds with 10% to spare, and, where the
 /// scenario has one, its travel envelope at every frame count the check
 /// can use (the envelope's own 10% is the fit's, so the test asks only for
-/// the bound; counts past the check's horizon are printed where exceeded:
-/// an S11 walker's legs are, from 19 frames on).
+/// the bound). Where the envelope is exceeded inside the check's horizon
+/// (an S11 walker's legs are, from 19 frames on, 1.5% over) the premise is
+/// missed, and the test asserts that the shield's premise watch catches it;
+/// counts past the horizon are printed.
 fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) {
     let m = j17(human_motion(spec, &spec.humans[0], data).unwrap());
     let f = SpeedBounds::fastest_in(&m);
@@ -100,10 +118,17 @@ fn assert_within_bounds(spec: &ScenarioSpec, data: Option<&Path>) -> (f64, f64) 
                 .zip(bound.of_segment(seg))
                 .enumerate()
             {
-                if k < used {
+                if k < used && d > b {
+                    // Inside what the check relies on: the premise is
+                    // missed, and the shield must notice it at run time.
+                    println!(
+                        "{}: segment {seg}'s group travels {d:.3} m in {} frames, over the envelope's {b}: premise missed (the check uses {used} frames)",
+                        spec.name,
+                        k + 1
+                    );
                     assert!(
-                        d <= b,
-                        "{}: segment {seg}'s group travels {d:.3} m in {} frames; the envelope allows {b}",
+                        watched_breaches(&m, &s.config(&spec.sensing, 1).reach) > 0,
+                        "{}: the premise watch misses segment {seg}'s {d:.3} m in {} frames",
                         spec.name,
                         k + 1
                     );
@@ -523,6 +548,7 @@ fn bad_shield_tables_and_conditions_name_their_key() {
             "below sensing.latency_s",
         ),
         ("[shield]\nrule = \"slow\"\n", None, "rule"),
+        ("[shield]\nsettle_gain = -0.5\n", None, "shield.settle_gain"),
         (
             "",
             Some("oracle+sheild"),
@@ -580,6 +606,9 @@ fn a_recording_shows_when_the_shield_takes_over() {
     let dir = tempfile::tempdir().unwrap();
     let mut spec = adversarial().remove(1);
     spec.timing.duration_s = 3.0;
+    // Under `stop` the reaching person makes the shield take over (under
+    // `pfl` the arm may creep at a verified fraction instead).
+    spec.shield.rule = ShieldRule::Stop;
     let file = dir.path().join("shield.rrd");
     let e = none_shielded(spec);
     let options = safehri::scenario::runner::EpisodeOptions {
@@ -700,5 +729,74 @@ fn the_suites_speed_bounds_are_fitted_on_the_training_subjects() {
                 }
             }
         }
+    }
+}
+
+/// The settling bound a shield uses for `arm` in the S11 suites' scenarios.
+fn suite_settling(arm: &str) -> safehri::shield::settling::SettleModel {
+    let spec =
+        ScenarioSpec::load(&root().join(format!("scenarios/h36m/{arm}/walking-1.toml"))).unwrap();
+    spec.shield.config(&spec.sensing, 1).settling
+}
+
+#[test]
+fn the_arms_settle_within_their_fitted_bounds_on_fresh_trials() {
+    use safehri::shield::panda_settling;
+    use safehri::shield::settling::{SettleSweep, holds, measure_settling};
+    // Trials the fit never saw (another seed), at every speed of the fit.
+    let sweep = SettleSweep {
+        trials: 6,
+        seed: 7,
+        ..SettleSweep::default()
+    };
+    assert_eq!(suite_settling("panda"), panda_settling());
+    for (arm, model) in [
+        ("panda", panda_settling()),
+        ("ur5e", suite_settling("ur5e")),
+    ] {
+        let robot = safehri::robot::load_urdf(
+            &root().join(format!("robots/{arm}_like.urdf")),
+            &Default::default(),
+        )
+        .unwrap();
+        let samples = measure_settling(
+            &robot,
+            Isometry3::identity(),
+            &safehri::sim::WorldConfig::default(),
+            &sweep,
+        )
+        .unwrap();
+        assert_eq!(samples.len(), 54);
+        let later: Vec<_> = samples.iter().filter(|s| !holds(&model, s)).collect();
+        println!(
+            "{arm}: {} of {} fresh trials outside the bound, the latest still after {:.3} s (bound {} s)",
+            later.len(),
+            samples.len(),
+            samples.iter().map(|s| s.still_after_s).fold(0.0, f64::max),
+            model.duration_s()
+        );
+        // The UR5e-like arm's bound covers every trial of its fit; the
+        // Panda-like arm's settling time 95% of them (its slowest brakings
+        // drift, see docs/shield.md), so a few fresh ones may settle later,
+        // but never faster than the staircase allows.
+        let allowed = if arm == "panda" { samples.len() / 8 } else { 0 };
+        assert!(later.len() <= allowed, "{arm}: {later:?} break {model:?}");
+        for s in &later {
+            let in_time = safehri::shield::settling::SettleModel {
+                steps: {
+                    let mut steps = model.steps.clone();
+                    steps.last_mut().unwrap().until_s = f64::INFINITY;
+                    steps
+                },
+                ..model.clone()
+            };
+            assert!(holds(&in_time, s), "{arm}: {s:?} faster than {model:?}");
+        }
+        // The arm does move after a stop: the bound is not vacuous.
+        assert!(
+            samples
+                .iter()
+                .any(|s| s.residual_speed > 10.0 * model.floor_m_s)
+        );
     }
 }

@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 use super::SensingSpec;
 use crate::shield::margin::joint_margin;
 use crate::shield::reach::{MAX_TRAVEL_FRAMES, ReachBounds, SpeedBounds, TravelEnvelope};
+use crate::shield::settling::{SettleModel, SettleStep};
+use crate::shield::{PANDA_SETTLE_GAIN, PANDA_SETTLE_S, SETTLE_FLOOR_M_S};
 use crate::shield::{ShieldConfig, ShieldRule};
 
 /// The safety shield's bounds on the person and on the arm's braking.
@@ -52,10 +54,22 @@ pub struct ShieldSpec {
     /// How far the arm may be from its command, m: added to every proxy.
     #[serde(default = "default_tracking_margin")]
     pub tracking_margin_m: f64,
-    /// How long the arm may still move after its commanded stop (the
-    /// motors' settling), s: the failsafe counts as moving until then.
-    #[serde(default = "default_settle")]
-    pub settle_s: f64,
+    /// When the windows of the arm's settling after a commanded stop end,
+    /// s after the stop (one number: one window); the failsafe counts as
+    /// moving until the last. Default: the Panda-like arm's
+    /// ([`crate::shield::PANDA_SETTLE_S`]); `safehri fit-settle` measures
+    /// an arm's.
+    #[serde(default = "default_settle", deserialize_with = "one_or_many")]
+    pub settle_s: Vec<f64>,
+    /// How fast the arm's points may move in each settling window, per m/s
+    /// of the fastest point's speed when the arm started to brake (one per
+    /// window of `settle_s`; default: the Panda-like arm's).
+    #[serde(default = "default_settle_gain", deserialize_with = "one_or_many")]
+    pub settle_gain: Vec<f64>,
+    /// How fast the arm's points may move while it settles after braking
+    /// from rest, m/s (default 0.005).
+    #[serde(default = "default_settle_floor")]
+    pub settle_floor_m_s: f64,
     /// What a contact is certified to be.
     #[serde(default)]
     pub rule: ShieldRule,
@@ -153,7 +167,15 @@ impl ShieldSpec {
             }),
             braking_rad_s2: self.braking_rad_s2,
             tracking_margin_m: self.tracking_margin_m,
-            settle_s: self.settle_s,
+            settling: SettleModel {
+                floor_m_s: self.settle_floor_m_s,
+                steps: self
+                    .settle_s
+                    .iter()
+                    .zip(&self.settle_gain)
+                    .map(|(&until_s, &gain)| SettleStep { until_s, gain })
+                    .collect(),
+            },
             rule: self.rule,
         }
     }
@@ -172,6 +194,8 @@ impl Default for ShieldSpec {
             braking_rad_s2: default_braking(),
             tracking_margin_m: default_tracking_margin(),
             settle_s: default_settle(),
+            settle_gain: default_settle_gain(),
+            settle_floor_m_s: default_settle_floor(),
             rule: ShieldRule::default(),
             speed_profile: false,
         }
@@ -190,6 +214,26 @@ fn default_braking() -> f64 {
 fn default_tracking_margin() -> f64 {
     ShieldConfig::default().tracking_margin_m
 }
-fn default_settle() -> f64 {
-    ShieldConfig::default().settle_s
+fn default_settle() -> Vec<f64> {
+    PANDA_SETTLE_S.to_vec()
+}
+fn default_settle_gain() -> Vec<f64> {
+    PANDA_SETTLE_GAIN.to_vec()
+}
+fn default_settle_floor() -> f64 {
+    SETTLE_FLOOR_M_S
+}
+
+/// A number or a list of numbers, read as a list.
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(f64),
+        Many(Vec<f64>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(v) => vec![v],
+        OneOrMany::Many(v) => v,
+    })
 }

@@ -52,6 +52,10 @@ const BUDGET_MS: Bounds = Bounds::above(0.0, 60_000.0, "milliseconds");
 const HUMAN_SPEED: Bounds = Bounds::above(0.0, 20.0, "m/s");
 /// The arm's settling time after a stop, s.
 const SETTLE_S: Bounds = Bounds::below(0.0, 10.0, "seconds");
+/// The arm's residual speed per unit of the speed it braked from.
+const SETTLE_GAIN: Bounds = Bounds::below(0.0, 100.0, "a factor");
+/// The arm's residual speed after braking from rest, m/s.
+const SETTLE_FLOOR: Bounds = Bounds::below(0.0, 10.0, "m/s");
 /// A braking deceleration, rad/s².
 const BRAKING: Bounds = Bounds::above(0.0, 1000.0, "rad/s^2");
 /// A probability per episode, exclusive of 0 and 1.
@@ -437,6 +441,32 @@ fn check_travel(t: &TravelSpec) -> Result<(), Problem> {
 }
 
 impl ScenarioSpec {
+    /// The settling windows: as many gains as windows, the windows' ends
+    /// increasing, every figure in range.
+    fn check_settling(s: &super::ShieldSpec) -> Result<(), Problem> {
+        if s.settle_s.is_empty() || s.settle_s.len() != s.settle_gain.len() {
+            return Err((
+                "shield.settle_gain".into(),
+                format!(
+                    "{} gains for {} settling windows (shield.settle_s): give one gain per window",
+                    s.settle_gain.len(),
+                    s.settle_s.len()
+                ),
+            ));
+        }
+        for (&t, &g) in s.settle_s.iter().zip(&s.settle_gain) {
+            number("shield.settle_s", &SETTLE_S, t)?;
+            number("shield.settle_gain", &SETTLE_GAIN, g)?;
+        }
+        if s.settle_s.windows(2).any(|w| w[1] <= w[0]) {
+            return Err((
+                "shield.settle_s".into(),
+                format!("{:?}: the windows' ends must increase", s.settle_s),
+            ));
+        }
+        number("shield.settle_floor_m_s", &SETTLE_FLOOR, s.settle_floor_m_s)
+    }
+
     /// The shield's bounds: positive and finite; its latency not below the
     /// sensor's (the observation is at least that old).
     fn check_shield(&self) -> Result<(), Problem> {
@@ -457,7 +487,7 @@ impl ScenarioSpec {
             &SHIELD_MARGIN_M,
             s.tracking_margin_m,
         )?;
-        number("shield.settle_s", &SETTLE_S, s.settle_s)?;
+        Self::check_settling(s)?;
         if let Some(m) = s.measurement_margin_m {
             number("shield.measurement_margin_m", &SHIELD_MARGIN_M, m)?;
         }
