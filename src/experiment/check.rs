@@ -54,6 +54,33 @@ pub struct BaselineFigures {
     /// in baselines older than the table as a planning obstacle).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub environment_contacts: Option<usize>,
+    /// A shielded condition's premise figures, which may not rise (absent
+    /// for unshielded conditions and in older baselines).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield_premises: Option<ShieldPremises>,
+}
+
+/// What a shielded condition's guarantee rests on, counted over the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldPremises {
+    /// Times a person went over the shield's bounds.
+    pub premise_breaches: usize,
+    /// Control ticks with the arm further than the tracking margin from
+    /// the certified path.
+    pub tracking_excess_ticks: usize,
+    /// Control ticks of a failsafe's settling over its bound.
+    pub settle_excess_ticks: usize,
+}
+
+impl ShieldPremises {
+    fn of(summary: &super::report::ShieldSummary) -> Self {
+        ShieldPremises {
+            premise_breaches: summary.premise_breaches,
+            tracking_excess_ticks: summary.tracking_excess_ticks,
+            settle_excess_ticks: summary.settle_excess_ticks,
+        }
+    }
 }
 
 /// A committed baseline.
@@ -103,6 +130,7 @@ impl Baseline {
                             min_clearance_m: v.min_clearance_m,
                             task_time_s: v.task_time_s,
                             environment_contacts: Some(v.environment_contacts),
+                            shield_premises: v.shield.as_ref().map(ShieldPremises::of),
                         },
                     )
                 })
@@ -186,6 +214,35 @@ impl Baseline {
                     cur.environment_contacts <= base_env,
                     "may not rise".into(),
                 );
+            }
+            if let Some(base_sh) = base.shield_premises {
+                let cur_sh = cur.shield.as_ref().map(ShieldPremises::of);
+                for (metric, b, c) in [
+                    (
+                        "premise_breaches",
+                        base_sh.premise_breaches,
+                        cur_sh.map(|s| s.premise_breaches),
+                    ),
+                    (
+                        "tracking_excess_ticks",
+                        base_sh.tracking_excess_ticks,
+                        cur_sh.map(|s| s.tracking_excess_ticks),
+                    ),
+                    (
+                        "settle_excess_ticks",
+                        base_sh.settle_excess_ticks,
+                        cur_sh.map(|s| s.settle_excess_ticks),
+                    ),
+                ] {
+                    let c = c.map_or(f64::NAN, |c| c as f64);
+                    push(
+                        metric,
+                        b as f64,
+                        c,
+                        c <= b as f64,
+                        "may not rise (the shield's premises)".into(),
+                    );
+                }
             }
         }
         items

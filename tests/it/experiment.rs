@@ -290,6 +290,37 @@ fn check_fails_on_a_planted_regression() {
 }
 
 #[test]
+fn check_fails_when_a_shield_premise_is_broken_more_often() {
+    let dir = tempfile::tempdir().unwrap();
+    let episodes = load(&suite_files(dir.path()));
+    let out = dir.path().join("out");
+    run_episodes(&episodes, &stand_in(None), &out, 2, false).unwrap();
+    let mut all = collect_episodes(&out).unwrap();
+    // Give bnn-oms's episodes the stats of a shield that never broke a premise.
+    for e in all.iter_mut().filter(|e| e.condition == "bnn-oms") {
+        e.shield = Some(safehri::shield::ShieldStats::default());
+    }
+    let baseline = Baseline::from_report(&Report::from_episodes(&all), Tolerances::default());
+    let premises = baseline.conditions["bnn-oms"].shield_premises.unwrap();
+    assert_eq!(premises.settle_excess_ticks, 0);
+    assert!(baseline.conditions["none"].shield_premises.is_none());
+    let victim = all.iter_mut().find(|e| e.condition == "bnn-oms").unwrap();
+    let stats = victim.shield.as_mut().unwrap();
+    stats.settle_excess_ticks = 3;
+    stats.premise_breaches = 1;
+    let failed: Vec<String> = baseline
+        .check(&Report::from_episodes(&all))
+        .iter()
+        .filter(|i| !i.passed)
+        .map(|i| format!("{}.{}", i.condition, i.metric))
+        .collect();
+    assert_eq!(
+        failed,
+        ["bnn-oms.premise_breaches", "bnn-oms.settle_excess_ticks"]
+    );
+}
+
+#[test]
 fn copies_of_an_encounter_count_once() {
     let dir = tempfile::tempdir().unwrap();
     let episodes = load(&suite_files(dir.path()));
