@@ -296,6 +296,51 @@ fn experiment_table2_on_the_synthetic_set_scores_every_row() {
 }
 
 #[test]
+fn fit_settle_prints_settling_keys_a_scenario_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("settle.json");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = safehri()
+        .arg("fit-settle")
+        .arg(root.join("robots/ur5e_like.urdf"))
+        .args(["--trials", "1", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8_lossy(&out.stdout).to_string();
+    let fit = super::common::read_json(&json);
+    assert_eq!(fit["samples"].as_array().unwrap().len(), 9);
+    // The printed keys, in the demo's [shield] table, make a valid scenario
+    // whose settling is at or above the raw fit.
+    let demo = std::fs::read_to_string(root.join("scenarios/demo.toml")).unwrap();
+    let keys = &table[table.find("[shield]\n").unwrap() + "[shield]\n".len()..];
+    let text = demo.replacen("[shield]\n", &format!("[shield]\n{keys}"), 1);
+    let spec =
+        safehri::scenario::ScenarioSpec::parse(&root.join("scenarios/fit-settle-test.toml"), &text)
+            .unwrap();
+    let steps = fit["fit"]["steps"].as_array().unwrap();
+    assert_eq!(spec.shield.settle_s.len(), steps.len());
+    for (k, step) in steps.iter().enumerate() {
+        assert!(spec.shield.settle_gain[k] >= step["gain"].as_f64().unwrap());
+        assert!(spec.shield.settle_s[k] >= step["until_s"].as_f64().unwrap());
+    }
+    // Bad options are refused with the option's name.
+    let out = safehri()
+        .arg("fit-settle")
+        .arg(root.join("robots/ur5e_like.urdf"))
+        .args(["--duration-quantile", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--duration-quantile 0"));
+}
+
+#[test]
 fn fit_reach_prints_a_shield_table_a_scenario_reads() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("fit.json");
