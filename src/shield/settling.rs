@@ -46,18 +46,6 @@ pub struct SettleModel {
 }
 
 impl SettleModel {
-    /// A single window of `duration_s` at `speed_m_s` whatever the arm
-    /// braked from.
-    pub fn constant(speed_m_s: f64, duration_s: f64) -> Self {
-        SettleModel {
-            floor_m_s: speed_m_s,
-            steps: vec![SettleStep {
-                until_s: duration_s,
-                gain: 0.0,
-            }],
-        }
-    }
-
     /// How long after the commanded stop the arm may move, s.
     pub fn duration_s(&self) -> f64 {
         self.steps.last().map_or(0.0, |s| s.until_s)
