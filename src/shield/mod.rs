@@ -61,6 +61,7 @@ use fixed::FixedGeometry;
 use premise::PremiseWatch;
 use reach::{HumanReach, ReachBounds, SpeedBounds};
 use settling::SettleModel;
+pub use settling::{PANDA_SETTLE_GAIN, PANDA_SETTLE_S, SETTLE_FLOOR_M_S, panda_settling};
 
 /// The fractions of the commanded velocity the shield tries, largest
 /// first; below the last it runs the failsafe.
@@ -73,33 +74,6 @@ const STILL_PROXY_SPEED: f64 = 0.5 * STILL_SPEED;
 /// A joint slower than this is settled, rad/s (well below what moves a
 /// point 1 m out at the monitor's [`STILL_SPEED`]).
 const SETTLED_RAD_S: f64 = 1e-3;
-
-/// The settling windows' ends (s after the stop) and gains of the shipped
-/// Panda-like arm at the world's default motor gains, braking at 8 rad/s²
-/// under 50 Hz commands: `safehri fit-settle robots/panda_like.urdf
-/// --duration-quantile 0.95` (results/shield/settle-fit-panda.json), 10%
-/// to spare. Another arm measures its own (the UR5e-like arm's is in its
-/// scenarios).
-pub const PANDA_SETTLE_S: [f64; 5] = [0.05, 0.12, 0.23, 0.45, 0.63];
-/// The gains of [`PANDA_SETTLE_S`]'s windows.
-pub const PANDA_SETTLE_GAIN: [f64; 5] = [1.54, 1.31, 0.66, 0.51, 0.49];
-
-/// The Panda-like arm's settling ([`PANDA_SETTLE_S`], [`PANDA_SETTLE_GAIN`],
-/// [`SETTLE_FLOOR_M_S`]): the shield's default.
-pub fn panda_settling() -> SettleModel {
-    SettleModel {
-        floor_m_s: SETTLE_FLOOR_M_S,
-        steps: PANDA_SETTLE_S
-            .iter()
-            .zip(PANDA_SETTLE_GAIN)
-            .map(|(&until_s, gain)| settling::SettleStep { until_s, gain })
-            .collect(),
-    }
-}
-
-/// The residual speed the settling fit allows an arm that braked from rest,
-/// m/s: half the monitor's [`STILL_SPEED`].
-pub const SETTLE_FLOOR_M_S: f64 = 0.5 * STILL_SPEED;
 
 /// What the shield certifies about any contact with a person.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -27,6 +27,33 @@ use crate::sim::{SimError, World, WorldConfig};
 /// last one ends at the model's settling time).
 pub const SETTLE_WINDOWS_S: [f64; 4] = [0.04, 0.1, 0.2, 0.4];
 
+/// The settling windows' ends (s after the stop) and gains of the shipped
+/// Panda-like arm at the world's default motor gains, braking at 8 rad/s²
+/// under 50 Hz commands: `safehri fit-settle robots/panda_like.urdf
+/// --duration-quantile 0.95` (results/shield/settle-fit-panda.json), 10%
+/// to spare. Another arm measures its own (the UR5e-like arm's is in its
+/// scenarios).
+pub const PANDA_SETTLE_S: [f64; 5] = [0.05, 0.12, 0.23, 0.45, 0.63];
+/// The gains of [`PANDA_SETTLE_S`]'s windows.
+pub const PANDA_SETTLE_GAIN: [f64; 5] = [1.54, 1.31, 0.66, 0.51, 0.49];
+
+/// The Panda-like arm's settling ([`PANDA_SETTLE_S`], [`PANDA_SETTLE_GAIN`],
+/// [`SETTLE_FLOOR_M_S`]): the shield's default.
+pub fn panda_settling() -> SettleModel {
+    SettleModel {
+        floor_m_s: SETTLE_FLOOR_M_S,
+        steps: PANDA_SETTLE_S
+            .iter()
+            .zip(PANDA_SETTLE_GAIN)
+            .map(|(&until_s, gain)| SettleStep { until_s, gain })
+            .collect(),
+    }
+}
+
+/// The residual speed the settling fit allows an arm that braked from rest,
+/// m/s: half the monitor's [`STILL_SPEED`].
+pub const SETTLE_FLOOR_M_S: f64 = 0.5 * STILL_SPEED;
+
 /// One window of the settling staircase.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SettleStep {
