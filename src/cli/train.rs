@@ -28,6 +28,10 @@ pub struct TrainArgs {
     /// window's time axis to the predicted residual (not in siMLPe).
     #[arg(long)]
     pub linear_skip: bool,
+    /// Start the MLP's linear skip at damped constant velocity with this
+    /// time constant in frames, instead of zero (implies --linear-skip).
+    #[arg(long)]
+    pub skip_cv_tau_frames: Option<f64>,
     /// Input (whole-joint) dropout probability (default 0.5 for fmp, 0 for
     /// seq2seq, 0.1 for mlp).
     #[arg(long)]
@@ -67,6 +71,10 @@ pub struct TrainArgs {
     /// Adam learning rate (default 5e-4; 1e-3 for mlp).
     #[arg(long)]
     pub lr: Option<f64>,
+    /// Decay the learning rate exponentially to this at --steps (default:
+    /// constant).
+    #[arg(long)]
+    pub lr_final: Option<f64>,
     /// Weight decay.
     #[arg(long, default_value_t = 1e-4)]
     pub weight_decay: f64,
@@ -188,8 +196,13 @@ pub fn train(args: TrainArgs) -> Result<()> {
         _ => {}
     }
     match &mut net.mlp {
-        Some(m) => m.linear_skip = args.linear_skip,
-        None if args.linear_skip => bail!("--linear-skip is the MLP's (--model mlp)"),
+        Some(m) => {
+            m.linear_skip = args.linear_skip || args.skip_cv_tau_frames.is_some();
+            m.skip_cv_tau_frames = args.skip_cv_tau_frames;
+        }
+        None if args.linear_skip || args.skip_cv_tau_frames.is_some() => {
+            bail!("--linear-skip and --skip-cv-tau-frames are the MLP's (--model mlp)")
+        }
         None => {}
     }
     if let Some(p) = args.p_input {
@@ -210,6 +223,12 @@ pub fn train(args: TrainArgs) -> Result<()> {
     cfg.val_subject = args.val_subject;
     cfg.batch = args.batch.unwrap_or(if mlp { 256 } else { 128 });
     cfg.lr = args.lr.unwrap_or(if mlp { 1e-3 } else { 5e-4 });
+    if let Some(end) = args.lr_final {
+        if !(end.is_finite() && end > 0.0) {
+            bail!("--lr-final must be finite and > 0, got {end}");
+        }
+        cfg.lr_final = Some(end);
+    }
     cfg.weight_decay = args.weight_decay;
     cfg.grad_clip = args.grad_clip;
     let beta_nll = args.beta_nll.unwrap_or(if mlp { 0.5 } else { 0.0 });

@@ -37,8 +37,12 @@ pub struct TrainingInfo {
     pub steps: usize,
     /// Batch size.
     pub batch: usize,
-    /// Adam learning rate.
+    /// Adam learning rate (the first step's, with a decay).
     pub lr: f64,
+    /// The learning rate the exponential decay reaches at the step budget
+    /// (absent: constant).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_final: Option<f64>,
     /// Adam weight decay (L2 added to the gradient, as PyTorch's Adam).
     pub weight_decay: f64,
     /// Gradient clipping (per-parameter L2 norm).

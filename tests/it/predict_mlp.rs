@@ -148,6 +148,50 @@ fn the_untrained_mlp_is_zero_velocity_exactly() {
 }
 
 #[test]
+fn an_mlp_whose_skip_starts_at_damped_cv_is_that_extrapolation_untrained() {
+    let base = random_predictor(ModelKind::Mlp, 51, Backend::Flex).unwrap();
+    let obs = test_observation(48);
+    let tau = 10.0;
+    let mut cfg = mlp_config_with_skip(4);
+    cfg.mlp.as_mut().unwrap().skip_cv_tau_frames = Some(tau);
+    // No masks, so that every joint follows the extrapolation.
+    cfg.p_input = 0.0;
+    cfg.p_hidden = 0.0;
+    cfg.validate().unwrap();
+    let (local, _) = observation_to_local(&obs, &cfg);
+    let c = cfg.coords();
+    let (prev, last) = (&local[46 * c..47 * c], &local[47 * c..48 * c]);
+    let gains = safehri::predict::mlp::damped_cv_gains(50, tau);
+    assert!((gains[0] - tau * (1.0 - (-0.1f64).exp())).abs() < 1e-12);
+    for engine in [Engine::Native, Engine::Burn] {
+        let mut meta = base.meta().clone();
+        meta.net = cfg.clone();
+        let net = Net::new(&cfg, 1, &Device::flex());
+        let p = LearnedPredictor::from_parts("cv".into(), net, meta, Device::flex(), Backend::Flex)
+            .with_engine(engine);
+        let (mean, _) = p.forward_local(&local, 50, 2, 7).unwrap();
+        let mut moved = 0.0f64;
+        for (i, row) in mean.chunks(c).take(50).enumerate() {
+            for q in 0..c {
+                let want = last[q] as f64 + gains[i] * (last[q] - prev[q]) as f64;
+                assert!(
+                    (row[q] as f64 - want).abs() < 1e-4,
+                    "{engine:?}: frame {i} coordinate {q}: {} against {want}",
+                    row[q]
+                );
+                moved = moved.max((row[q] - last[q]).abs() as f64);
+            }
+        }
+        assert!(moved > 1e-3, "{engine:?}: the test window must move");
+    }
+    // Without the skip the key is refused, by name.
+    let mut bad = mlp_config(4);
+    bad.mlp.as_mut().unwrap().skip_cv_tau_frames = Some(tau);
+    let err = bad.validate().unwrap_err();
+    assert!(err.contains("skip_cv_tau_frames"), "{err}");
+}
+
+#[test]
 fn native_inference_equals_burns_forward() {
     for config in [mlp_config(3), mlp_config_with_skip(2)] {
         native_equals_burn(config);

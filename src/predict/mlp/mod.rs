@@ -41,7 +41,7 @@ pub const DEFAULT_DROPOUT: f64 = 0.1;
 pub const DEFAULT_BLOCKS: usize = 16;
 
 /// The MLP's own settings, stored in `model.json` under `net.mlp`.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MlpConfig {
     /// Blocks (temporal linear map + spatial LayerNorm, residual).
     pub blocks: usize,
@@ -53,6 +53,14 @@ pub struct MlpConfig {
     /// off.
     #[serde(default)]
     pub linear_skip: bool,
+    /// Where the linear skip starts: `None`, at zero (the untrained model is
+    /// zero velocity); `Some(τ)`, at damped constant velocity with a time
+    /// constant of τ frames (frame `k` ahead moves by `τ (1 − e^(−k/τ))`
+    /// times the last observed frame difference), so the untrained model is
+    /// that extrapolation and training corrects it. Only the initial weights
+    /// depend on it; recorded for provenance. Needs `linear_skip`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skip_cv_tau_frames: Option<f64>,
 }
 
 impl Default for MlpConfig {
@@ -60,6 +68,7 @@ impl Default for MlpConfig {
         MlpConfig {
             blocks: DEFAULT_BLOCKS,
             linear_skip: false,
+            skip_cv_tau_frames: None,
         }
     }
 }
@@ -70,8 +79,27 @@ impl MlpConfig {
         if !(1..=256).contains(&self.blocks) {
             return Err(format!("mlp.blocks = {} is outside 1..=256", self.blocks));
         }
+        if let Some(tau) = self.skip_cv_tau_frames {
+            if !(tau.is_finite() && tau > 0.0) {
+                return Err(format!(
+                    "mlp.skip_cv_tau_frames = {tau} must be finite and > 0"
+                ));
+            }
+            if !self.linear_skip {
+                return Err("mlp.skip_cv_tau_frames needs mlp.linear_skip".into());
+            }
+        }
         Ok(())
     }
+}
+
+/// Damped constant velocity's gain for each of `predicted` frames ahead:
+/// frame `k` (1-based) moves by `τ (1 − e^(−k/τ))` last-frame differences
+/// (`τ` in frames; `τ → ∞` is constant velocity).
+pub fn damped_cv_gains(predicted: usize, tau_frames: f64) -> Vec<f64> {
+    (1..=predicted)
+        .map(|k| tau_frames * (1.0 - (-(k as f64) / tau_frames).exp()))
+        .collect()
 }
 
 /// The temporal length the MLP works on: the observed window, padded at its

@@ -22,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::dct::{forward_operator, inverse_operator};
-use super::temporal_length;
+use super::{damped_cv_gains, temporal_length};
 use crate::predict::fmp::config::NetConfig;
 use crate::predict::fmp::masks::MaskTensors;
 use crate::predict::fmp::model::{NetOutput, NormTensors, uniform_linear};
@@ -151,7 +151,18 @@ impl MlpNet {
             fc_sigma: linear_from(vec![0.0; d * j], vec![0.0; j], d, j, device),
             skip: mlp.linear_skip.then(|| {
                 let p = config.predicted;
-                linear_from(vec![0.0; l * p], vec![0.0; p], l, p, device)
+                let mut w = vec![0.0; l * p];
+                if let Some(tau) = mlp.skip_cv_tau_frames {
+                    // Weights [L, P]: the last two padded frames' difference,
+                    // scaled per predicted frame. The normalisation's mean
+                    // cancels in a difference and its std in the residual's
+                    // scaling, so this is damped constant velocity in metres.
+                    for (k, g) in damped_cv_gains(p, tau).into_iter().enumerate() {
+                        w[(l - 1) * p + k] = g as f32;
+                        w[(l - 2) * p + k] = -g as f32;
+                    }
+                }
+                linear_from(w, vec![0.0; p], l, p, device)
             }),
             observed: config.observed,
             predicted: config.predicted,

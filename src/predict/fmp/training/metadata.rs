@@ -46,6 +46,7 @@ pub(super) fn initial_meta(
             steps: 0,
             batch: config.batch,
             lr: config.lr,
+            lr_final: config.lr_final,
             weight_decay: config.weight_decay,
             grad_clip: config.grad_clip,
             beta_nll: config.beta_nll,

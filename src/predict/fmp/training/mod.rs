@@ -51,8 +51,11 @@ pub struct TrainConfig {
     pub val_subject: String,
     /// Batch size.
     pub batch: usize,
-    /// Adam learning rate.
+    /// Adam learning rate (the first step's).
     pub lr: f64,
+    /// With a value, the learning rate decays exponentially from `lr` to
+    /// this at step `steps` (siMLPe decays to 1e-5).
+    pub lr_final: Option<f64>,
     /// Weight decay.
     pub weight_decay: f64,
     /// Gradient clipping: largest L2 norm of each parameter's gradient.
@@ -94,6 +97,18 @@ pub struct TrainConfig {
 }
 
 impl TrainConfig {
+    /// The learning rate at `step`: `lr`, or its exponential decay towards
+    /// `lr_final` over the step budget.
+    pub fn lr_at(&self, step: usize) -> f64 {
+        match self.lr_final {
+            Some(end) if self.steps > 0 => {
+                let progress = (step as f64 / self.steps as f64).min(1.0);
+                self.lr * (end / self.lr).powf(progress)
+            }
+            _ => self.lr,
+        }
+    }
+
     /// The paper's optimiser settings around a network config.
     pub fn new(net: NetConfig, out: PathBuf) -> Self {
         TrainConfig {
@@ -109,6 +124,7 @@ impl TrainConfig {
             val_subject: "S11".into(),
             batch: 128,
             lr: 5e-4,
+            lr_final: None,
             weight_decay: 1e-4,
             grad_clip: 5.0,
             beta_nll: 0.0,
@@ -257,4 +273,27 @@ fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::predict::fmp::config::ModelKind;
+
+    #[test]
+    fn the_learning_rate_decays_from_lr_to_lr_final_over_the_step_budget() {
+        let mut c = TrainConfig::new(NetConfig::new(ModelKind::Mlp, 51), PathBuf::from("x"));
+        c.lr = 1e-3;
+        c.steps = 1000;
+        assert_eq!(c.lr_at(0), 1e-3);
+        assert_eq!(c.lr_at(700), 1e-3, "no decay without lr_final");
+        c.lr_final = Some(1e-5);
+        assert!((c.lr_at(0) - 1e-3).abs() < 1e-15);
+        assert!((c.lr_at(500) - 1e-4).abs() < 1e-12, "{}", c.lr_at(500));
+        assert!((c.lr_at(1000) - 1e-5).abs() < 1e-15);
+        assert!(
+            (c.lr_at(5000) - 1e-5).abs() < 1e-15,
+            "held after the budget"
+        );
+    }
 }

@@ -200,7 +200,7 @@ impl StepLoop<'_> {
             &masks,
             self.norm,
             net_cfg,
-            config.lr,
+            config.lr_at(state.step),
             config.beta_nll,
             self.device,
             self.engine,
