@@ -48,16 +48,20 @@ impl FixedGeometry {
         FixedGeometry::default()
     }
 
-    /// Whether the capsule `(a, b, radius)` comes within `gap` m of a fixed
-    /// object: a body part `gap` m thick could be pinned between them.
-    pub fn within(&self, a: &Point3<f64>, b: &Point3<f64>, radius: f64, gap: f64) -> bool {
+    /// The smallest distance from the capsule `(a, b, radius)` to a fixed
+    /// object (infinite with none): a body part thinner than this cannot be
+    /// pinned between them. The check computes it once per arm capsule and
+    /// compares it with every body segment's thickness.
+    pub fn clearance(&self, a: &Point3<f64>, b: &Point3<f64>, radius: f64) -> f64 {
         if self.shapes.is_empty() {
-            return false;
+            return f64::INFINITY;
         }
         let capsule = ParryCapsule::new(vec(a), vec(b), radius as f32);
-        self.shapes.iter().any(|(pose, shape)| {
-            query::distance(&Pose::IDENTITY, &capsule, pose, shape.as_ref())
-                .is_ok_and(|d| (d.distance as f64) <= gap)
-        })
+        self.shapes
+            .iter()
+            .filter_map(|(pose, shape)| {
+                query::distance(&Pose::IDENTITY, &capsule, pose, shape.as_ref()).ok()
+            })
+            .fold(f64::INFINITY, |m, d| m.min(d.distance as f64))
     }
 }

@@ -400,6 +400,7 @@ impl Shield {
                 continue;
             }
             let r_robot = a.radius + self.tracking_margin;
+            let to_fixed = self.fixed.clearance(&a.a, &a.b, r_robot);
             for reach in &reaches {
                 for (s, c) in reach.capsules.iter().enumerate() {
                     if a.speed <= self.clamping[s] {
@@ -410,7 +411,7 @@ impl Shield {
                     if d.distance > 0.0 {
                         continue;
                     }
-                    let allowed = if self.fixed.within(&a.a, &a.b, r_robot, 2.0 * c.radius) {
+                    let allowed = if to_fixed <= 2.0 * c.radius {
                         self.clamping[s]
                     } else {
                         self.transient[s]
@@ -663,6 +664,9 @@ impl Shield {
         people: &[HumanReach],
     ) -> bool {
         let r_robot = a.radius + travel + self.tracking_margin;
+        // The distance to the fixed objects, computed once and only if some
+        // segment needs it.
+        let mut to_fixed = None;
         for person in people {
             for (s, c) in person.capsules.iter().enumerate() {
                 if speed <= self.clamping[s] {
@@ -672,7 +676,8 @@ impl Shield {
                 // the segment's thickness of one, a body part could be pinned
                 // there and the clamping limit does.
                 if speed <= self.transient[s]
-                    && !self.fixed.within(&a.a, &a.b, r_robot, 2.0 * c.radius)
+                    && *to_fixed.get_or_insert_with(|| self.fixed.clearance(&a.a, &a.b, r_robot))
+                        > 2.0 * c.radius
                 {
                     continue;
                 }
