@@ -405,3 +405,124 @@ fn older_model_files_read_as_before_and_a_bad_mlp_entry_is_named() {
         assert!(e.contains("model.json") && e.contains(expect), "{e}");
     }
 }
+
+/// The Python interpreter with torch for the twin check (`SAFEHRI_PYTHON`,
+/// else `python3`).
+fn torch_python() -> String {
+    std::env::var("SAFEHRI_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+#[test]
+#[ignore = "needs torch (pip install -r .ci/requirements-torch.txt); run: cargo test --release -- --ignored torch_twin"]
+fn torch_twin_of_the_shipped_mlp_computes_what_the_native_pass_computes() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let weights = dir.path().join("w.json");
+    super::common::succeed(
+        std::process::Command::new(env!("CARGO_BIN_EXE_safehri"))
+            .arg("export-weights")
+            .arg(root.join("models/mlp-default"))
+            .arg("--json")
+            .arg(&weights),
+    );
+    let p = LearnedPredictor::load(&root.join("models/mlp-default"), Backend::Flex).unwrap();
+    let cfg = p.meta().net.clone();
+    let native = safehri::predict::mlp::NativeMlp::from_export(
+        &p.net().unwrap().export(),
+        &p.meta().norm,
+        &cfg,
+    );
+    let (local, _) = observation_to_local(&test_observation(48), &cfg);
+    let frames = cfg.predicted;
+    // One row under drawn masks (some joints and features dropped), one
+    // without any.
+    let masks = McMasks::for_prediction(&cfg, 5, 1);
+    assert!(masks.enc_in.contains(&0.0) && masks.blocks.contains(&0.0));
+    for masked in [true, false] {
+        let (in_mask, block_masks) = if masked {
+            (
+                serde_json::json!(masks.enc_in),
+                serde_json::json!(masks.blocks),
+            )
+        } else {
+            (serde_json::Value::Null, serde_json::Value::Null)
+        };
+        let ones = McMasks {
+            enc_in: vec![1.0; masks.enc_in.len()],
+            blocks: vec![1.0; masks.blocks.len()],
+            ..masks.clone()
+        };
+        let (mean, sigma) =
+            native.forward(&[(&local, 1)], if masked { &masks } else { &ones }, frames);
+        let input = dir.path().join("in.json");
+        let body = serde_json::json!({
+            "observed": local, "frames": frames,
+            "in_mask": in_mask, "block_masks": block_masks,
+        });
+        std::fs::write(&input, body.to_string()).unwrap();
+        let out = std::process::Command::new(torch_python())
+            .arg(root.join("benches/mlp_torch.py"))
+            .arg("--weights")
+            .arg(&weights)
+            .arg("--forward")
+            .arg(&input)
+            .output()
+            .expect("python runs");
+        assert!(
+            out.status.success(),
+            "the torch twin failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let line = String::from_utf8_lossy(&out.stdout);
+        let twin: serde_json::Value =
+            serde_json::from_str(line.lines().last().unwrap_or("")).unwrap();
+        for (name, ours) in [("mean", &mean), ("sigma", &sigma)] {
+            let theirs = twin[name].as_array().unwrap();
+            assert_eq!(theirs.len(), ours.len(), "{name}");
+            let worst = ours
+                .iter()
+                .zip(theirs)
+                .map(|(a, b)| (*a as f64 - b.as_f64().unwrap()).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-4, "masked {masked}: {name} differs by {worst} m");
+        }
+    }
+    // Its ONNX export in the predictor contract, run by tract, computes the
+    // same under the same masks (the contract's masks: one per joint, and
+    // the blocks' features).
+    let onnx = dir.path().join("mlp.onnx");
+    let out = std::process::Command::new(torch_python())
+        .arg(root.join("benches/mlp_torch.py"))
+        .arg("--weights")
+        .arg(&weights)
+        .arg("--export-onnx")
+        .arg(&onnx)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "the ONNX export failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (net, _, _) = safehri::predict::onnx::OnnxNet::load(&onnx).unwrap();
+    let names: Vec<&str> = net
+        .contract()
+        .masks
+        .iter()
+        .map(|m| m.name.as_str())
+        .collect();
+    assert_eq!(names, ["mask_joints", "mask_blocks"]);
+    let joints: Vec<f32> = masks.enc_in.iter().step_by(3).copied().collect();
+    let (mean, sigma) = net
+        .forward(&local, &[joints, masks.blocks.clone()], 1, frames)
+        .unwrap();
+    let (want_mean, want_sigma) = native.forward(&[(&local, 1)], &masks, frames);
+    for (name, a, b) in [("mean", &mean, &want_mean), ("sigma", &sigma, &want_sigma)] {
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "ONNX {name} differs by {worst} m");
+    }
+}

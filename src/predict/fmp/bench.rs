@@ -289,6 +289,39 @@ pub fn fmp_flop_per_row(cfg: &NetConfig) -> f64 {
     2.0 * (enc_steps * step + frames * (step + h * 2.0 * cfg.coords() as f64))
 }
 
+/// Multiply-adds ×2 of one row (sample) of the MLP's forward pass: the
+/// DCT, the spatial layers, the blocks' temporal maps, the inverse DCT of
+/// both heads and the optional skip.
+pub fn mlp_flop_per_row(cfg: &NetConfig) -> f64 {
+    let (c, d, j) = (
+        cfg.coords() as f64,
+        cfg.hidden as f64,
+        cfg.joint_count() as f64,
+    );
+    let l = crate::predict::mlp::temporal_length(cfg.observed, cfg.predicted) as f64;
+    let f = cfg.predicted as f64;
+    let mlp = cfg.mlp.as_ref();
+    let blocks = mlp.map_or(0, |m| m.blocks) as f64;
+    let skip = if mlp.is_some_and(|m| m.linear_skip) {
+        c * l * f
+    } else {
+        0.0
+    };
+    2.0 * (c * l * l + l * c * d + blocks * d * l * l + l * d * (c + j) + (c + j) * l * f + skip)
+}
+
+/// The forward pass's multiply-adds ×2 per row of `cfg`'s network (the FMP
+/// or the MLP; the peers' two kinds).
+pub fn flop_per_row(cfg: &NetConfig) -> Result<f64, String> {
+    match cfg.kind {
+        ModelKind::Fmp => Ok(fmp_flop_per_row(cfg)),
+        ModelKind::Mlp => Ok(mlp_flop_per_row(cfg)),
+        other => Err(format!(
+            "the PyTorch peers are the FMP's (benches/fmp_torch.py) and the MLP's (benches/mlp_torch.py); this model is {other}"
+        )),
+    }
+}
+
 /// `gemm`'s single-precision rate on `n × n` products on the current rayon
 /// threads, GFLOP/s: the median of 5 products after one warm-up.
 pub fn sgemm_gflops(n: usize) -> f64 {
@@ -445,13 +478,7 @@ pub fn compare_predict(
     model: &str,
 ) -> Result<PeerComparison, String> {
     let cfg = predictor.meta().net.clone();
-    if cfg.kind != ModelKind::Fmp {
-        return Err(format!(
-            "the PyTorch peer is the FMP's; this model is {}",
-            cfg.kind
-        ));
-    }
-    let flop = fmp_flop_per_row(&cfg) * samples as f64;
+    let flop = flop_per_row(&cfg)? * samples as f64;
     compare(
         "predict",
         &format!("median ms of an N = {samples} prediction (one person, {iters} timed a round)"),
