@@ -96,8 +96,9 @@ pub struct BenchWorldArgs {
 /// The PyTorch peer of `bench predict` and `bench train`.
 #[derive(Args)]
 pub struct PeerArgs {
-    /// Run the PyTorch twin (`benches/fmp_torch.py`) beside safehri, round
-    /// after round, and report both and their ratio (needs torch).
+    /// Run the PyTorch twin (`benches/fmp_torch.py` for the FMP,
+    /// `benches/mlp_torch.py` for the MLP) beside safehri, round after
+    /// round, and report both and their ratio (needs torch).
     #[arg(long)]
     pub peer: Option<PathBuf>,
     /// The Python interpreter of the peer.
