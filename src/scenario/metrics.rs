@@ -208,6 +208,10 @@ pub struct EpisodeMetrics {
     pub goals_reached: usize,
     /// Goals the task asked for.
     pub goals_required: usize,
+    /// When the task was not done: the goal the arm was heading for and
+    /// why it was not reached (absent in older episode files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_miss: Option<super::goal_watch::GoalMiss>,
     /// Time at which the last required goal was reached, or the episode
     /// length if the task was not finished, seconds.
     pub task_time_s: f64,

@@ -3,12 +3,13 @@
 //!
 //! The runner ([`runner`]) reads like the loop of DESIGN.md; its stages
 //! live beside it: the scene ([`scene`]), the sensor ([`observer`]), the
-//! conditions ([`condition`]), the task ([`task`]) and the tally of the
-//! metrics ([`tally`]).
+//! conditions ([`condition`]), the task ([`task`]), why a goal was missed
+//! ([`goal_watch`]) and the tally of the metrics ([`tally`]).
 
 pub mod condition;
 pub mod episode;
 pub mod error;
+pub mod goal_watch;
 pub mod metrics;
 pub mod observer;
 pub mod replay;

@@ -20,6 +20,7 @@ use super::condition::{
 };
 use super::episode::{Episode, EpisodeRunner};
 use super::error::{OrRunError, RunError, Source};
+use super::goal_watch::GoalWatch;
 use super::metrics::EpisodeMetrics;
 use super::observer::{Observer, PoseSensor, true_future};
 use super::scene::{Arm, build_world, load_arm, load_environment, load_people, person_seed};
@@ -108,6 +109,7 @@ pub fn run_episode(
         if tick % e.physics_per_control == 0 {
             let q = e.world.joint_positions();
             e.task.update(&q, e.world.time());
+            e.goals.arm(&e.task, &q, e.world.time());
             if (tick / e.physics_per_control).is_multiple_of(e.control_per_replan) {
                 e.replan(&q)?;
             }
@@ -137,6 +139,8 @@ struct EpisodeLoop<'a> {
     observers: Vec<Observer>,
     lambda: f64,
     task: TaskTracker,
+    /// Why the goal the arm heads for is not reached (if it is not).
+    goals: GoalWatch,
     guard: MotorGuard,
     shield: Option<(Shield, PoseSensor)>,
     /// Speed and separation monitoring (`reactive`), with its own sensor.
@@ -280,6 +284,7 @@ impl<'a> EpisodeLoop<'a> {
             forecaster,
             lambda,
             task,
+            goals: GoalWatch::default(),
             plan: None,
             tally: EpisodeTally::new(encounters),
             warnings,
@@ -320,15 +325,18 @@ impl<'a> EpisodeLoop<'a> {
             )
             .or_run_error(Source::Model, &self.spec.label())?;
         let outcome = self.planner.plan(&state, &goal, &forecast.input);
+        let chomp_budget_hit = outcome
+            .chomp
+            .as_ref()
+            .is_some_and(|c| c.stop == "iterations");
+        self.goals
+            .replan(outcome.fallback_reason.is_some(), chomp_budget_hit);
         self.tally.replan(ReplanTally {
             prediction_ms: forecast.prediction_ms,
             planning_ms: outcome.total_ms,
             umd_rejected: outcome.umd_rejected,
             person_umd_rejections: forecast.umd_rejected(),
-            chomp_budget_hit: outcome
-                .chomp
-                .as_ref()
-                .is_some_and(|c| c.stop == "iterations"),
+            chomp_budget_hit,
             t_star_s: forecast.t_star_s,
         });
         self.record_replan(&forecast, &outcome)?;
@@ -446,6 +454,7 @@ impl<'a> EpisodeLoop<'a> {
         if governed {
             self.plan_clock += scale / self.spec.timing.control_hz as f64;
         }
+        self.goals.command(&self.task, &cmd.q, scale);
         self.world
             .set_command(&cmd.q, &cmd.qd)
             .or_run_error(Source::World, &self.spec.label())?;
@@ -484,6 +493,7 @@ impl<'a> EpisodeLoop<'a> {
             duration_s: t.duration_s,
         });
         metrics.warnings = self.warnings;
+        metrics.goal_miss = self.goals.finish(&self.task, self.world.time());
         metrics.shield = self.shield.map(|(s, _)| s.stats());
         Ok(metrics)
     }

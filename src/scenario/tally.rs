@@ -202,6 +202,7 @@ impl EpisodeTally {
             encounters: self.encounters.clone(),
             goals_reached: end.task.reached(),
             goals_required: end.task.required(),
+            goal_miss: None,
             task_time_s: end.task.done_at().unwrap_or(end.duration_s),
             path_length_m: self.path_length,
             mean_squared_jerk: self.mean_squared_jerk(end.control_hz),

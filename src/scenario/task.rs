@@ -34,13 +34,7 @@ impl TaskTracker {
 
     /// Updates the bookkeeping with the arm at `q` at time `now`.
     pub fn update(&mut self, q: &[f64], now: f64) {
-        let at_goal = q
-            .iter()
-            .zip(&self.goals[self.index])
-            .map(|(a, b)| (a - b).powi(2))
-            .sum::<f64>()
-            .sqrt()
-            < self.tolerance;
+        let at_goal = joint_distance(q, &self.goals[self.index]) < self.tolerance;
         match self.dwell_until {
             None if at_goal => self.dwell_until = Some(now + self.dwell),
             Some(until) if now >= until => {
@@ -64,6 +58,28 @@ impl TaskTracker {
         }
     }
 
+    /// The goal the arm heads for (its index in the task's goals), or
+    /// `None` once the task is done.
+    pub fn current(&self) -> Option<usize> {
+        self.done_at.is_none().then_some(self.index)
+    }
+
+    /// How far `q` is from the current goal, rad (Euclidean over the
+    /// joints, the reach test's measure); `None` once the task is done.
+    pub fn distance_to_goal(&self, q: &[f64]) -> Option<f64> {
+        self.current().map(|i| joint_distance(q, &self.goals[i]))
+    }
+
+    /// The tolerance a goal is reached within, rad.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// Whether the arm is dwelling at the current goal.
+    pub fn dwelling(&self) -> bool {
+        self.dwell_until.is_some()
+    }
+
     /// Goals reached so far.
     pub fn reached(&self) -> usize {
         self.reached
@@ -78,4 +94,13 @@ impl TaskTracker {
     pub fn done_at(&self) -> Option<f64> {
         self.done_at
     }
+}
+
+/// Euclidean distance between two joint configurations, rad.
+fn joint_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }

@@ -109,6 +109,7 @@ pub fn quiet_episode(
         worst_speed_ratio: 0.0,
         goals_reached: 4,
         goals_required: 4,
+        goal_miss: None,
         task_time_s: 10.0,
         path_length_m: 3.0,
         mean_squared_jerk: 1.0,

@@ -351,3 +351,57 @@ fn copies_of_an_encounter_count_once() {
     let expected = (none.collisions + 1) as f64 / none2.distinct_episodes as f64;
     assert!((none2.collision_rate - expected).abs() < 1e-12);
 }
+
+#[test]
+fn the_report_says_why_unfinished_tasks_were_not_done() {
+    use safehri::scenario::goal_watch::{GoalMiss, MissReason};
+    let miss = |reason, closest| GoalMiss {
+        goal: 1,
+        heading_s: 4.0,
+        closest_rad: closest,
+        command_closest_rad: closest,
+        tolerance_rad: 0.05,
+        held_share: 0.0,
+        mean_speed_fraction: 0.3,
+        fallback_share: 0.0,
+        budget_share: 0.0,
+        reason,
+    };
+    let mut eps: Vec<_> = (0..4)
+        .map(|k| super::common::quiet_episode("s", "reactive", k, k as f64))
+        .collect();
+    eps[0].goal_miss = Some(miss(MissReason::Slowed, 0.4));
+    eps[1].goal_miss = Some(miss(MissReason::Slowed, 0.2));
+    eps[2].goal_miss = Some(miss(MissReason::Time, 0.1));
+    let report = Report::from_episodes(&eps);
+    let g = report
+        .conditions
+        .get("reactive")
+        .unwrap()
+        .goal_misses
+        .as_ref()
+        .unwrap();
+    assert_eq!(g.unfinished, 3);
+    assert_eq!(g.by_reason["slowed"], 2);
+    assert_eq!(g.by_reason["time"], 1);
+    assert_eq!(g.median_closest_rad, 0.2);
+    let md = report.markdown();
+    assert!(
+        md.contains("| reactive | 3 of 4 | 0 | 0 | 0 | 2 | 0 | 0 | 1 | 0.200 |"),
+        "{md}"
+    );
+    // Every task done: no table.
+    let done: Vec<_> = eps
+        .iter()
+        .cloned()
+        .map(|mut e| {
+            e.goal_miss = None;
+            e
+        })
+        .collect();
+    assert!(
+        !Report::from_episodes(&done)
+            .markdown()
+            .contains("Why the task was not done")
+    );
+}

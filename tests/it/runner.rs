@@ -103,6 +103,33 @@ fn replan_times_and_chomp_budget_hits_are_counted() {
     assert!(one.chomp_budget_hits <= one.replans);
 }
 
+/// An episode that ends before its task is done says which goal it was
+/// heading for and why; a finished one says nothing.
+#[test]
+fn an_unfinished_task_says_why_its_goal_was_not_reached() {
+    use safehri::scenario::goal_watch::MissReason;
+    let mut spec = demo(3.0);
+    let short = episode(&spec, Condition::None, 1, &EpisodeOptions::default());
+    let miss = short
+        .goal_miss
+        .as_ref()
+        .expect("3 s do not finish the task");
+    assert_eq!(miss.reason, MissReason::Time, "{miss:?}");
+    assert!(miss.closest_rad > miss.tolerance_rad && miss.closest_rad.is_finite());
+    assert!(miss.heading_s > 0.0 && miss.heading_s <= 3.0 + 1e-9);
+    assert_eq!((miss.held_share, miss.mean_speed_fraction), (0.0, 1.0));
+    // A planner held to one CHOMP iteration runs its budget every replan.
+    spec.planner.iterations = 1;
+    let starved = episode(&spec, Condition::None, 1, &EpisodeOptions::default());
+    let miss = starved.goal_miss.as_ref().unwrap();
+    assert!(miss.budget_share >= 0.5, "{miss:?}");
+    assert_eq!(miss.reason, MissReason::PlannerBudget, "{miss:?}");
+    // The whole clip finishes the task: no miss.
+    let full = episode(&demo(20.0), Condition::None, 1, &EpisodeOptions::default());
+    assert_eq!(full.goals_reached, full.goals_required);
+    assert!(full.goal_miss.is_none(), "{:?}", full.goal_miss);
+}
+
 #[test]
 fn the_recording_shows_what_each_replan_decided() {
     let dir = tempfile::tempdir().unwrap();

@@ -9,9 +9,12 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
+mod goals;
 mod people;
 mod shield;
 
+pub use goals::GoalMissSummary;
+use goals::{goal_miss_summary, goal_miss_table};
 pub use people::PersonSummary;
 use people::{people_summary, people_table};
 pub use shield::ShieldSummary;
@@ -131,6 +134,10 @@ pub struct ConditionSummary {
     /// What the shield did (`+shield` conditions).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<ShieldSummary>,
+    /// Why the unfinished episodes did not reach their goal (absent when
+    /// every task was done).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_misses: Option<GoalMissSummary>,
     /// Per person, in scene order, over the distinct episodes with several
     /// people (absent when every episode has one).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -333,6 +340,7 @@ fn summarise(all: &[&EpisodeMetrics], none: &BTreeMap<String, (bool, bool)>) -> 
         },
         min_clearances_m: clearances,
         shield: shield_summary(episodes),
+        goal_misses: goal_miss_summary(episodes),
         people: people_summary(episodes),
         warnings: {
             let mut w: Vec<String> = all.iter().flat_map(|e| e.warnings.clone()).collect();
@@ -577,6 +585,7 @@ pub fn table(map: &ConditionMap) -> String {
         let _ = writeln!(s, "\nwarning ({}): {w}", conditions.join(", "));
     }
     s.push_str(&shield_table(map));
+    s.push_str(&goal_miss_table(map));
     s.push_str(&people_table(map));
     s
 }
