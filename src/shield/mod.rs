@@ -38,6 +38,7 @@
 //! its settling (measured against the bound it was verified with, [`settling`]).
 
 pub mod braking;
+mod error;
 pub mod fit;
 pub mod fixed;
 pub mod margin;
@@ -57,6 +58,7 @@ use crate::robot::{
 use crate::sim::World;
 use crate::sim::pfl::{BodyRegion, PflTable, STILL_SPEED};
 use braking::Braking;
+pub use error::ShieldError;
 use fixed::FixedGeometry;
 use premise::PremiseWatch;
 use reach::{HumanReach, ReachBounds, SpeedBounds};
@@ -129,26 +131,6 @@ impl Default for ShieldConfig {
     }
 }
 
-/// Errors setting up a shield.
-#[derive(Debug, thiserror::Error)]
-pub enum ShieldError {
-    /// The robot lacks what the braking model needs.
-    #[error(
-        "{robot}: joint '{joint}' has {what}; the shield's braking model needs finite positive velocity and effort limits in the URDF"
-    )]
-    Limits {
-        /// Robot name.
-        robot: String,
-        /// Joint name.
-        joint: String,
-        /// What is missing.
-        what: String,
-    },
-    /// The arm's proxies could not be built.
-    #[error("{0}")]
-    Robot(String),
-}
-
 /// What the shield did over an episode.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ShieldStats {
@@ -214,6 +196,18 @@ struct Failsafe {
     scale: f64,
     /// The fastest proxy speed the path's settling bound starts from, m/s.
     braked_from: f64,
+    /// The settling staircase of the path (where its braking starts).
+    settling: SettleModel,
+}
+
+/// A verified command's failsafe: its braking, the speed its settling
+/// bound starts from, the staircase that applies and the configurations
+/// checked.
+struct Verified {
+    braking: Braking,
+    braked_from: f64,
+    settling: SettleModel,
+    path: Vec<Vec<f64>>,
 }
 
 /// The shield of one episode.
@@ -269,6 +263,18 @@ impl Shield {
                     });
                 }
             }
+        }
+        if let Some(a) = config
+            .settling
+            .away
+            .as_ref()
+            .filter(|a| a.joint >= model.dof())
+        {
+            return Err(ShieldError::SettleJoint {
+                robot: model.name.clone(),
+                joint: a.joint,
+                dof: model.dof(),
+            });
         }
         let arm = ProxyArm::new(model, base).map_err(|e| ShieldError::Robot(e.to_string()))?;
         let names = World::segment_names();
@@ -388,7 +394,9 @@ impl Shield {
     /// profile).
     pub fn forecast_speed_cap(&self, q: &[f64], qd: &[f64], poses: &[[Point3<f64>; 17]]) -> f64 {
         let fastest_joint = qd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let horizon = self.period + fastest_joint / self.decel + self.settling.duration_s();
+        // The braking's end is not known here: the longer staircase.
+        let settle = self.settling.longest_s();
+        let horizon = self.period + fastest_joint / self.decel + settle;
         let floor = SPEED_SCALES[SPEED_SCALES.len() - 1];
         let mut cap = 1.0f64;
         let reaches: Vec<HumanReach> = poses
@@ -465,19 +473,19 @@ impl Shield {
                 let cmd = candidate(f);
                 // The arm settles after any motion, commanded or still ringing.
                 let moving = cmd.qd.iter().chain(qd).any(|v| v.abs() > SETTLED_RAD_S);
-                let settle = if moving {
-                    self.settling.duration_s()
-                } else {
-                    0.0
-                };
-                if let Some((braking, braked_from, path)) =
-                    self.verify(t0, (q, qd), &cmd, settle, people)
+                if let Some(Verified {
+                    braking,
+                    braked_from,
+                    settling,
+                    path,
+                }) = self.verify(t0, (q, qd), &cmd, moving, people)
                 {
                     self.expected = Some(braking.q0.clone());
                     self.failsafe = Some(Failsafe {
                         braking,
                         scale: f,
                         braked_from,
+                        settling,
                     });
                     self.last_path = path;
                     self.taken_over = false;
@@ -502,6 +510,7 @@ impl Shield {
             braking: Braking::new(t0, q.to_vec(), vec![0.0; q.len()], 1.0, 0.0),
             scale: 0.0,
             braked_from: 0.0,
+            settling: self.settling.along(q, q),
         });
         let b = &failsafe.braking;
         if t0 < b.still_time() {
@@ -544,7 +553,7 @@ impl Shield {
         if let Some(f) = self.failsafe.as_ref().filter(|_| self.taken_over) {
             let b = &f.braking;
             if t0 >= b.stop_time() {
-                let limit = self
+                let limit = f
                     .settling
                     .speed_at(t0 - b.stop_time(), f.braked_from)
                     .max(STILL_SPEED);
@@ -561,17 +570,18 @@ impl Shield {
         }
     }
 
-    /// The failsafe of `candidate`, the speed its settling bound starts from and the
-    /// configurations checked, if the path it commits to (one control
-    /// period of the command, then braking and settling) is verified.
+    /// The failsafe of `candidate`, the speed its settling bound starts from
+    /// with the staircase that applies, and the configurations checked, if
+    /// the path it commits to (one control period of the command, then
+    /// braking and, for an arm that is `moving`, settling) is verified.
     fn verify(
         &self,
         t0: f64,
         (q, qd): (&[f64], &[f64]),
         candidate: &MotorCommand,
-        settle: f64,
+        moving: bool,
         people: &[HumanReach],
-    ) -> Option<(Braking, f64, Vec<Vec<f64>>)> {
+    ) -> Option<Verified> {
         let dt = self.period;
         let q1: Vec<f64> = candidate
             .q
@@ -579,13 +589,12 @@ impl Shield {
             .zip(&candidate.qd)
             .map(|(q, v)| q + v * dt)
             .collect();
-        let braking = Braking::new(
-            t0 + dt,
-            q1.clone(),
-            candidate.qd.clone(),
-            self.decel,
-            settle,
-        );
+        // The staircase of the braking from q1 to where it stops.
+        let mut braking = Braking::new(t0 + dt, q1.clone(), candidate.qd.clone(), self.decel, 0.0);
+        let model = self
+            .settling
+            .along(&q1, &braking.sample(braking.stop_time()).0);
+        braking.settle = if moving { model.duration_s() } else { 0.0 };
         // (time, proxies with their speed bounds) along the committed path:
         // now (the measured and the commanded rates), after the period, then
         // the braking every half period, then (settling) the final
@@ -610,7 +619,7 @@ impl Shield {
         let mut settle_travel = 0.0;
         while let Some((t_next, state_next)) = next.take() {
             let span = (t_next - prev.0).max(1e-9);
-            let settle_speed = window.map(|k| self.settling.speed(k, braked_from));
+            let settle_speed = window.map(|k| model.speed(k, braked_from));
             if let Some(v) = settle_speed {
                 settle_travel += v * span;
             }
@@ -640,7 +649,7 @@ impl Shield {
                 // The settling at the final configuration, window by window:
                 // the arm is taken to move at each window's bound.
                 let k = window.map_or(0, |k| k + 1);
-                if let Some(step) = self.settling.steps.get(k) {
+                if let Some(step) = model.steps.get(k) {
                     window = Some(k);
                     next = Some((braking.stop_time() + step.until_s, prev.1.clone()));
                     if k == 0 {
@@ -649,7 +658,12 @@ impl Shield {
                 }
             }
         }
-        Some((braking, braked_from, configs))
+        Some(Verified {
+            braking,
+            braked_from,
+            settling: model,
+            path: configs,
+        })
     }
 
     /// Whether proxy `a`, moving at up to `speed` and at most `travel` m

@@ -29,24 +29,50 @@ pub const SETTLE_WINDOWS_S: [f64; 4] = [0.04, 0.1, 0.2, 0.4];
 
 /// The settling windows' ends (s after the stop) and gains of the shipped
 /// Panda-like arm at the world's default motor gains, braking at 8 rad/s²
-/// under 50 Hz commands: `safehri fit-settle robots/panda_like.urdf
-/// --duration-quantile 0.95` (results/shield/settle-fit-panda.json), 10%
-/// to spare. Another arm measures its own (the UR5e-like arm's is in its
-/// scenarios).
-pub const PANDA_SETTLE_S: [f64; 5] = [0.05, 0.12, 0.23, 0.45, 0.63];
+/// under 50 Hz commands, for brakings that start with `q2` inside the band
+/// of [`PANDA_AWAY`] (95% of those brakings; the slowest settle in 1.77 s).
+/// Another arm measures its own (the UR5e-like arm's is in its scenarios).
+pub const PANDA_SETTLE_S: [f64; 5] = [0.05, 0.12, 0.23, 0.45, 1.12];
 /// The gains of [`PANDA_SETTLE_S`]'s windows.
 pub const PANDA_SETTLE_GAIN: [f64; 5] = [1.54, 1.31, 0.66, 0.51, 0.49];
+/// The joint (0-based) and |q| (rad) from which the Panda-like arm's
+/// brakings settle by [`PANDA_AWAY_SETTLE_S`]: `q2` at 0.5 rad or more, out
+/// of the band where joints 1 and 3 are near coaxial. [`PANDA_SETTLE_S`]
+/// is the fit of the brakings inside the band (95% of them), these of those
+/// outside it (all of them): `safehri fit-settle robots/panda_like.urdf
+/// --duration-quantile 0.95 --split-joint 1 --split-abs-rad 0.5`
+/// (results/shield/settle-fit-panda-split.json), 10% to spare.
+pub const PANDA_AWAY: (usize, f64) = (1, 0.5);
+/// The windows' ends outside the band, s after the stop.
+pub const PANDA_AWAY_SETTLE_S: [f64; 4] = [0.05, 0.12, 0.23, 0.31];
+/// The gains of [`PANDA_AWAY_SETTLE_S`]'s windows.
+pub const PANDA_AWAY_SETTLE_GAIN: [f64; 4] = [1.13, 0.34, 0.24, 0.10];
 
-/// The Panda-like arm's settling ([`PANDA_SETTLE_S`], [`PANDA_SETTLE_GAIN`],
-/// [`SETTLE_FLOOR_M_S`]): the shield's default.
+/// The staircase of windows ending at `ends` with `gains`.
+pub fn staircase(ends: &[f64], gains: &[f64]) -> Vec<SettleStep> {
+    ends.iter()
+        .zip(gains)
+        .map(|(&until_s, &gain)| SettleStep { until_s, gain })
+        .collect()
+}
+
+/// The Panda-like arm's settling: [`PANDA_SETTLE_S`] near `q2 = 0`,
+/// [`PANDA_AWAY_SETTLE_S`] away from it ([`PANDA_AWAY`]), above
+/// [`SETTLE_FLOOR_M_S`]; the shield's default.
 pub fn panda_settling() -> SettleModel {
     SettleModel {
         floor_m_s: SETTLE_FLOOR_M_S,
-        steps: PANDA_SETTLE_S
-            .iter()
-            .zip(PANDA_SETTLE_GAIN)
-            .map(|(&until_s, gain)| SettleStep { until_s, gain })
-            .collect(),
+        steps: staircase(&PANDA_SETTLE_S, &PANDA_SETTLE_GAIN),
+        away: Some(panda_away()),
+    }
+}
+
+/// The Panda-like arm's staircase away from `q2 = 0`.
+pub fn panda_away() -> SettleAway {
+    SettleAway {
+        joint: PANDA_AWAY.0,
+        min_abs_rad: PANDA_AWAY.1,
+        steps: staircase(&PANDA_AWAY_SETTLE_S, &PANDA_AWAY_SETTLE_GAIN),
     }
 }
 
@@ -63,16 +89,69 @@ pub struct SettleStep {
     pub gain: f64,
 }
 
+/// A second staircase, for brakings that start with one joint away from
+/// zero: where an arm settles slowly only near a singular configuration
+/// (the Panda-like arm's joints 1 and 3 are coaxial at `q2 = 0`), the
+/// rest of its workspace gets the bound measured there.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SettleAway {
+    /// The joint, as an index among the arm's moving joints (0-based).
+    pub joint: usize,
+    /// The staircase applies where that joint's |q| is at least this, on
+    /// one side of zero, at the braking's start and at its end (so along
+    /// the whole braking, every joint moving one way), rad (m for a sliding
+    /// joint).
+    pub min_abs_rad: f64,
+    /// Its windows, in time order.
+    pub steps: Vec<SettleStep>,
+}
+
+impl SettleAway {
+    /// Whether a braking from `from` to `to` keeps the joint at |q| ≥
+    /// `min_abs_rad` on one side of zero.
+    pub fn holds_along(&self, from: &[f64], to: &[f64]) -> bool {
+        match (from.get(self.joint), to.get(self.joint)) {
+            (Some(&a), Some(&b)) => {
+                a.abs() >= self.min_abs_rad && b.abs() >= self.min_abs_rad && a * b > 0.0
+            }
+            _ => false,
+        }
+    }
+}
+
 /// How fast and how long the arm's points may move after a commanded stop.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SettleModel {
     /// Residual speed of an arm that braked from rest, m/s.
     pub floor_m_s: f64,
-    /// The windows, in time order; the arm is still after the last.
+    /// The windows, in time order; the arm is still after the last. With
+    /// [`SettleModel::away`], the staircase near that joint's zero.
     pub steps: Vec<SettleStep>,
+    /// The staircase away from a joint's zero, if the arm has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub away: Option<SettleAway>,
 }
 
 impl SettleModel {
+    /// The staircase of a braking from configuration `from` to `to`.
+    pub fn along(&self, from: &[f64], to: &[f64]) -> SettleModel {
+        let steps = match &self.away {
+            Some(a) if a.holds_along(from, to) => &a.steps,
+            _ => &self.steps,
+        };
+        SettleModel {
+            floor_m_s: self.floor_m_s,
+            steps: steps.clone(),
+            away: None,
+        }
+    }
+
+    /// The longer settling time of the two staircases, s.
+    pub fn longest_s(&self) -> f64 {
+        let away = self.away.as_ref().and_then(|a| a.steps.last());
+        self.duration_s().max(away.map_or(0.0, |s| s.until_s))
+    }
+
     /// How long after the commanded stop the arm may move, s.
     pub fn duration_s(&self) -> f64 {
         self.steps.last().map_or(0.0, |s| s.until_s)
@@ -149,6 +228,13 @@ pub struct SettleSample {
     pub still_after_s: f64,
     /// Whether the arm was still moving at the end of the window.
     pub censored: bool,
+    /// The commanded configuration where the braking began, rad (or m):
+    /// where in the workspace slow settling happens.
+    #[serde(default)]
+    pub q_brake: Vec<f64>,
+    /// The commanded configuration where the braking ended.
+    #[serde(default)]
+    pub q_stop: Vec<f64>,
 }
 
 /// Brakes the arm of `model` at `base` in `world` from the sweep's speeds
@@ -284,6 +370,8 @@ fn brake_trial(
         window_speed,
         still_after_s: last_moving,
         censored: last_moving >= sweep.window_s - 2.0 * config.dt,
+        q_stop: braking.sample(braking.stop_time()).0,
+        q_brake,
     })
 }
 
@@ -325,7 +413,37 @@ pub fn fit_settling(samples: &[SettleSample], floor_m_s: f64, quantile: f64) -> 
                 gain: gains[i],
             })
             .collect(),
+        away: None,
     }
+}
+
+/// [`fit_settling`] split by joint `joint`'s |q| at the braking start: the
+/// brakings below `min_abs_rad` fitted at `quantile`, those at or above it
+/// at `away_quantile`, into one model. `None` when either side has no
+/// braking.
+pub fn fit_settling_split(
+    samples: &[SettleSample],
+    floor_m_s: f64,
+    (quantile, away_quantile): (f64, f64),
+    joint: usize,
+    min_abs_rad: f64,
+) -> Option<SettleModel> {
+    let mut split = SettleAway {
+        joint,
+        min_abs_rad,
+        steps: Vec::new(),
+    };
+    let (away, near): (Vec<SettleSample>, Vec<SettleSample>) = samples
+        .iter()
+        .cloned()
+        .partition(|s| split.holds_along(&s.q_brake, &s.q_stop));
+    if away.is_empty() || near.is_empty() {
+        return None;
+    }
+    let mut model = fit_settling(&near, floor_m_s, quantile);
+    split.steps = fit_settling(&away, floor_m_s, away_quantile).steps;
+    model.away = Some(split);
+    Some(model)
 }
 
 /// Whether `model` holds sample `s`: in every window its residual speed
@@ -333,6 +451,7 @@ pub fn fit_settling(samples: &[SettleSample], floor_m_s: f64, quantile: f64) -> 
 /// start does, the staircase being non-increasing), and the arm still by
 /// the model's settling time.
 pub fn holds(model: &SettleModel, s: &SettleSample) -> bool {
+    let model = &model.along(&s.q_brake, &s.q_stop);
     let starts = std::iter::once(0.0).chain(SETTLE_WINDOWS_S);
     let speeds_hold = starts
         .zip(&s.window_speed)
@@ -352,6 +471,8 @@ mod tests {
             window_speed: window_speed.to_vec(),
             still_after_s,
             censored: false,
+            q_brake: Vec::new(),
+            q_stop: Vec::new(),
         }
     }
 

@@ -297,6 +297,48 @@ fn person_at(x: f64, y: f64) -> [Point3<f64>; 17] {
     })
 }
 
+/// The Panda-like arm settles slowly only near q2 = 0: a command that
+/// brakes with q2 away from it is checked with the short staircase, so a
+/// person 6 m away (whose legs reach 8.6 m in the band's 1.12 s of
+/// settling, 3 m in the 0.31 s outside it) stops the arm at q2 = 0 and not
+/// at q2 = 0.96 (the S11 task's goals). A split naming a joint the arm does
+/// not have is refused.
+#[test]
+fn the_settling_bound_follows_the_band_the_braking_runs_in() {
+    let model = panda();
+    let verdict = |q2: f64| {
+        let mut q = model.neutral();
+        q[1] = q2;
+        let moving = MotorCommand {
+            q: q.clone(),
+            qd: vec![1.0; q.len()],
+        };
+        let mut shield = shield_for(&model, ShieldRule::Stop).unwrap();
+        let person = shield.observe(0, &person_at(6.0, 0.0), 0.0);
+        tick(&mut shield, 0.0, &q, &moving, &[person])
+    };
+    let near = verdict(0.0);
+    assert!(near.failsafe || near.scale < 1.0, "{near:?}");
+    let away = verdict(0.96);
+    assert_eq!((away.scale, away.failsafe), (1.0, false), "{away:?}");
+    let mut config = ShieldConfig::default();
+    config.settling.away.as_mut().unwrap().joint = 7;
+    let err = Shield::new(
+        &model,
+        Isometry3::identity(),
+        &config,
+        50,
+        (&PflTable::default(), 2.0),
+        FixedGeometry::none(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("settle_away.joint = 7") && err.contains("7 moving joints"),
+        "{err}"
+    );
+}
+
 #[test]
 fn the_check_stops_the_arm_for_a_near_person_and_lets_it_go_for_a_far_one() {
     let model = panda();
@@ -305,9 +347,11 @@ fn the_check_stops_the_arm_for_a_near_person_and_lets_it_go_for_a_far_one() {
         q: q0.clone(),
         qd: vec![1.0; q0.len()],
     };
-    // Far away: the command passes at full speed.
+    // Far away: the command passes at full speed. (At the neutral pose
+    // q2 = 0, inside the band where the arm settles slowly: its 1.12 s of
+    // settling let a leg reach 8.6 m at the default 6.6 m/s.)
     let mut shield = shield_for(&model, ShieldRule::Stop).unwrap();
-    let far = shield.observe(0, &person_at(6.0, 0.0), 0.0);
+    let far = shield.observe(0, &person_at(12.0, 0.0), 0.0);
     let out = tick(&mut shield, 0.0, &q0, &moving, &[far]);
     assert_eq!(
         (out.command.clone(), out.scale, out.failsafe),
@@ -328,8 +372,9 @@ fn the_check_stops_the_arm_for_a_near_person_and_lets_it_go_for_a_far_one() {
         (out.scale - 1.0).abs() < 1e-12,
         "the plan's clock runs with the arm"
     );
-    let near = shield.observe(1, &person_at(0.45, 0.0), 1.0);
-    let later = tick(&mut shield, 1.0, &q0, &moving, &[near]);
+    // After the braking and the 1.12 s of settling near q2 = 0.
+    let near = shield.observe(1, &person_at(0.45, 0.0), 1.5);
+    let later = tick(&mut shield, 1.5, &q0, &moving, &[near]);
     assert!(
         later.command.qd.iter().all(|v| *v == 0.0),
         "then holds: {later:?}"
@@ -549,6 +594,16 @@ fn bad_shield_tables_and_conditions_name_their_key() {
         ),
         ("[shield]\nrule = \"slow\"\n", None, "rule"),
         ("[shield]\nsettle_gain = -0.5\n", None, "shield.settle_gain"),
+        (
+            "[shield.settle_away]\njoint = 1\nmin_abs_rad = 0.5\nsettle_s = [0.1, 0.2]\nsettle_gain = [0.5]\n",
+            None,
+            "shield.settle_away.settle_gain",
+        ),
+        (
+            "[shield.settle_away]\njoint = 1\nmin_abs_rad = -0.5\nsettle_s = 0.1\nsettle_gain = 0.5\n",
+            None,
+            "shield.settle_away.min_abs_rad",
+        ),
         (
             "",
             Some("oracle+sheild"),
@@ -775,21 +830,33 @@ fn the_arms_settle_within_their_fitted_bounds_on_fresh_trials() {
             samples.iter().map(|s| s.still_after_s).fold(0.0, f64::max),
             model.duration_s()
         );
-        // The UR5e-like arm's bound covers every trial of its fit; the
-        // Panda-like arm's settling time 95% of them (its slowest brakings
-        // drift, see docs/shield.md), so a few fresh ones may settle later,
-        // but never faster than the staircase allows.
-        let allowed = if arm == "panda" { samples.len() / 8 } else { 0 };
-        assert!(later.len() <= allowed, "{arm}: {later:?} break {model:?}");
+        // The UR5e-like arm's bound covers every trial of its fit, and so
+        // does the Panda-like arm's away from q2 = 0; near it the settling
+        // time covers 95% of the fit's trials (the slowest brakings drift,
+        // see docs/shield.md), so a few fresh ones may settle later, but
+        // never faster than the staircase allows.
+        let near = |s: &&safehri::shield::settling::SettleSample| {
+            model
+                .away
+                .as_ref()
+                .is_some_and(|a| !a.holds_along(&s.q_brake, &s.q_stop))
+        };
+        let away_late = later.iter().filter(|s| !near(s)).count();
+        assert_eq!(away_late, 0, "{arm}: {later:?} break {model:?}");
+        let near_trials = samples.iter().filter(near).count();
+        assert!(
+            later.len() <= near_trials / 8,
+            "{arm}: {later:?} break {model:?}"
+        );
+        if arm == "panda" {
+            assert!(
+                near_trials > 0 && near_trials < samples.len(),
+                "both sides tried"
+            );
+        }
         for s in &later {
-            let in_time = safehri::shield::settling::SettleModel {
-                steps: {
-                    let mut steps = model.steps.clone();
-                    steps.last_mut().unwrap().until_s = f64::INFINITY;
-                    steps
-                },
-                ..model.clone()
-            };
+            let mut in_time = model.along(&s.q_brake, &s.q_stop);
+            in_time.steps.last_mut().unwrap().until_s = f64::INFINITY;
             assert!(holds(&in_time, s), "{arm}: {s:?} faster than {model:?}");
         }
         // The arm does move after a stop: the bound is not vacuous.

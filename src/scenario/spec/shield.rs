@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::SensingSpec;
 use crate::shield::margin::joint_margin;
 use crate::shield::reach::{MAX_TRAVEL_FRAMES, ReachBounds, SpeedBounds, TravelEnvelope};
-use crate::shield::settling::{SettleModel, SettleStep};
+use crate::shield::settling::{SettleAway, SettleModel, panda_away, staircase};
 use crate::shield::{PANDA_SETTLE_GAIN, PANDA_SETTLE_S, SETTLE_FLOOR_M_S};
 use crate::shield::{ShieldConfig, ShieldRule};
 
@@ -70,6 +70,12 @@ pub struct ShieldSpec {
     /// from rest, m/s (default 0.005).
     #[serde(default = "default_settle_floor")]
     pub settle_floor_m_s: f64,
+    /// A second settling staircase for brakings that start with one joint
+    /// away from zero (`safehri fit-settle --split-joint`). Without the
+    /// table, the Panda-like arm's applies where `settle_s` and
+    /// `settle_gain` are its defaults, and none where they are given.
+    #[serde(default)]
+    pub settle_away: Option<SettleAwaySpec>,
     /// What a contact is certified to be.
     #[serde(default)]
     pub rule: ShieldRule,
@@ -82,6 +88,23 @@ pub struct ShieldSpec {
 }
 
 /// `[shield.travel]`: the farthest a point of each body group travels in
+/// `[shield.settle_away]`: the staircase of brakings that start with joint
+/// `joint` at |q| ≥ `min_abs_rad`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettleAwaySpec {
+    /// The joint, an index among the arm's moving joints (0-based).
+    pub joint: usize,
+    /// Its |q| at the braking start from which this staircase applies, rad.
+    pub min_abs_rad: f64,
+    /// When its windows end, s after the stop.
+    #[serde(deserialize_with = "one_or_many")]
+    pub settle_s: Vec<f64>,
+    /// Its windows' gains.
+    #[serde(deserialize_with = "one_or_many")]
+    pub settle_gain: Vec<f64>,
+}
+
 /// `k` frames of `step_s`, entry `k - 1` (`safehri fit-reach` writes it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -169,12 +192,20 @@ impl ShieldSpec {
             tracking_margin_m: self.tracking_margin_m,
             settling: SettleModel {
                 floor_m_s: self.settle_floor_m_s,
-                steps: self
-                    .settle_s
-                    .iter()
-                    .zip(&self.settle_gain)
-                    .map(|(&until_s, &gain)| SettleStep { until_s, gain })
-                    .collect(),
+                steps: staircase(&self.settle_s, &self.settle_gain),
+                away: match &self.settle_away {
+                    Some(a) => Some(SettleAway {
+                        joint: a.joint,
+                        min_abs_rad: a.min_abs_rad,
+                        steps: staircase(&a.settle_s, &a.settle_gain),
+                    }),
+                    None if self.settle_s == default_settle()
+                        && self.settle_gain == default_settle_gain() =>
+                    {
+                        Some(panda_away())
+                    }
+                    None => None,
+                },
             },
             rule: self.rule,
         }
@@ -196,6 +227,7 @@ impl Default for ShieldSpec {
             settle_s: default_settle(),
             settle_gain: default_settle_gain(),
             settle_floor_m_s: default_settle_floor(),
+            settle_away: None,
             rule: ShieldRule::default(),
             speed_profile: false,
         }

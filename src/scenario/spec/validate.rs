@@ -54,6 +54,8 @@ const HUMAN_SPEED: Bounds = Bounds::above(0.0, 20.0, "m/s");
 const SETTLE_S: Bounds = Bounds::below(0.0, 10.0, "seconds");
 /// The arm's residual speed per unit of the speed it braked from.
 const SETTLE_GAIN: Bounds = Bounds::below(0.0, 100.0, "a factor");
+/// Where a second settling staircase starts, |q| of its joint, rad.
+const SETTLE_AWAY_ABS: Bounds = Bounds::below(0.0, 10.0, "rad");
 /// The arm's residual speed after braking from rest, m/s.
 const SETTLE_FLOOR: Bounds = Bounds::below(0.0, 10.0, "m/s");
 /// A braking deceleration, rad/s².
@@ -444,27 +446,43 @@ impl ScenarioSpec {
     /// The settling windows: as many gains as windows, the windows' ends
     /// increasing, every figure in range.
     fn check_settling(s: &super::ShieldSpec) -> Result<(), Problem> {
-        if s.settle_s.is_empty() || s.settle_s.len() != s.settle_gain.len() {
+        Self::check_staircase("shield.", &s.settle_s, &s.settle_gain)?;
+        if let Some(a) = &s.settle_away {
+            Self::check_staircase("shield.settle_away.", &a.settle_s, &a.settle_gain)?;
+            number(
+                "shield.settle_away.min_abs_rad",
+                &SETTLE_AWAY_ABS,
+                a.min_abs_rad,
+            )?;
+        }
+        number("shield.settle_floor_m_s", &SETTLE_FLOOR, s.settle_floor_m_s)
+    }
+
+    /// One staircase (keys `<prefix>settle_s` and `<prefix>settle_gain`): as
+    /// many gains as windows, the windows' ends increasing, every figure in
+    /// range.
+    fn check_staircase(prefix: &str, ends: &[f64], gains: &[f64]) -> Result<(), Problem> {
+        if ends.is_empty() || ends.len() != gains.len() {
             return Err((
-                "shield.settle_gain".into(),
+                format!("{prefix}settle_gain"),
                 format!(
-                    "{} gains for {} settling windows (shield.settle_s): give one gain per window",
-                    s.settle_gain.len(),
-                    s.settle_s.len()
+                    "{} gains for {} settling windows ({prefix}settle_s): give one gain per window",
+                    gains.len(),
+                    ends.len()
                 ),
             ));
         }
-        for (&t, &g) in s.settle_s.iter().zip(&s.settle_gain) {
-            number("shield.settle_s", &SETTLE_S, t)?;
-            number("shield.settle_gain", &SETTLE_GAIN, g)?;
+        for (&t, &g) in ends.iter().zip(gains) {
+            number(&format!("{prefix}settle_s"), &SETTLE_S, t)?;
+            number(&format!("{prefix}settle_gain"), &SETTLE_GAIN, g)?;
         }
-        if s.settle_s.windows(2).any(|w| w[1] <= w[0]) {
+        if ends.windows(2).any(|w| w[1] <= w[0]) {
             return Err((
-                "shield.settle_s".into(),
-                format!("{:?}: the windows' ends must increase", s.settle_s),
+                format!("{prefix}settle_s"),
+                format!("{ends:?}: the windows' ends must increase"),
             ));
         }
-        number("shield.settle_floor_m_s", &SETTLE_FLOOR, s.settle_floor_m_s)
+        Ok(())
     }
 
     /// The shield's bounds: positive and finite; its latency not below the
