@@ -318,6 +318,20 @@ def write_fixtures(folder):
     print(f"fixtures written to {folder}")
 
 
+def sgemm(n):
+    """The machine's SGEMM rate through torch.mm on n x n float32 matrices
+    (the median of 5 after a warm-up), as the peers report it."""
+    x, y = torch.rand(n, n), torch.rand(n, n)
+    times = []
+    for i in range(6):
+        t0 = time.perf_counter()
+        torch.mm(x, y)
+        if i > 0:
+            times.append(time.perf_counter() - t0)
+    return {"sgemm_gflops": 2 * n**3 / statistics.median(times) / 1e9, "n": n,
+            "threads": torch.get_num_threads(), "torch": torch.__version__}
+
+
 def pct(v, q):
     v = sorted(v)
     k = max(1, min(len(v), int(-(-q * len(v) // 1))))
@@ -355,16 +369,7 @@ def main():
     if a.threads:
         torch.set_num_threads(a.threads)
     if a.sgemm:
-        x, y = torch.rand(a.sgemm, a.sgemm), torch.rand(a.sgemm, a.sgemm)
-        times = []
-        for i in range(6):
-            t0 = time.perf_counter()
-            torch.mm(x, y)
-            if i > 0:
-                times.append(time.perf_counter() - t0)
-        res = {"sgemm_gflops": 2 * a.sgemm**3 / statistics.median(times) / 1e9, "n": a.sgemm,
-               "threads": torch.get_num_threads(), "torch": torch.__version__}
-        print(json.dumps(res))
+        print(json.dumps(sgemm(a.sgemm)))
         return
     torch.manual_seed(0)
     net = load_safehri(a.weights)[0] if a.weights else Fmp(a.hidden)

@@ -31,7 +31,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from fmp_torch import export_onnx, pct, write_calibration
+from fmp_torch import export_onnx, pct, sgemm, write_calibration
 
 LAYER_NORM_EPS = 1e-5
 
@@ -226,7 +226,13 @@ def main():
     ap.add_argument("--forward", metavar="IN", help="print the twin's mean and sigma on IN's window and masks, and stop")
     ap.add_argument("--export-onnx", metavar="PATH", help="write the MLP in safehri's ONNX predictor contract and stop")
     ap.add_argument("--frames", type=int, default=50, help="frames the exported model predicts")
+    ap.add_argument("--sgemm", type=int, default=0, metavar="N", help="time torch.mm on N x N float32 matrices and stop")
     a = ap.parse_args()
+    if a.sgemm:
+        if a.threads:
+            torch.set_num_threads(a.threads)
+        print(json.dumps(sgemm(a.sgemm)))
+        return
     if a.weights:
         net, w = load_safehri(a.weights)
         p_input, p_hidden = w["net"]["p_input"], w["net"]["p_hidden"]
