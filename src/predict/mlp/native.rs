@@ -16,6 +16,27 @@ use crate::predict::fmp::native::linalg::{Dense, Operand, matmul_acc};
 /// Fewest rows worth a chunk of their own on another thread.
 const MIN_CHUNK_ROWS: usize = 8;
 
+thread_local! {
+    /// This thread's spare work buffers: a forward pass's buffers are a few
+    /// hundred kB each, which the allocator maps fresh (and the kernel
+    /// zero-fills page by page, one thread at a time) on every call unless
+    /// they are kept.
+    static SCRATCH: std::cell::RefCell<Vec<Vec<f32>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A buffer of `n` zeros, from this thread's spare buffers where it has one.
+fn zeroed(n: usize) -> Vec<f32> {
+    let mut v = SCRATCH.with(|s| s.borrow_mut().pop()).unwrap_or_default();
+    v.clear();
+    v.resize(n, 0.0);
+    v
+}
+
+/// Keeps `buffers` for this thread's next [`zeroed`].
+fn recycle(buffers: impl IntoIterator<Item = Vec<f32>>) {
+    SCRATCH.with(|s| s.borrow_mut().extend(buffers));
+}
+
 /// One block's weights.
 #[derive(Clone, Debug)]
 struct Block {
@@ -180,7 +201,7 @@ impl NativeMlp {
         let m = obs.len();
         let pad = l - t;
         // Normalised, masked, time last and padded at the start: [m·C, L].
-        let mut x = vec![0.0f32; m * c * l];
+        let mut x = zeroed(m * c * l);
         for (r, o) in obs.iter().enumerate() {
             for k in 0..c {
                 let keep = if self.use_in_masks {
@@ -197,11 +218,11 @@ impl NativeMlp {
         }
         // The linear skip's normalised residual [m·C, P].
         let skip = self.skip.as_ref().map(|s| {
-            let mut out = vec![0.0f32; m * c * s.d_out];
+            let mut out = zeroed(m * c * s.d_out);
             s.forward(&x, m * c, &mut out);
             out
         });
-        let mut coef = vec![0.0f32; m * c * l];
+        let mut coef = zeroed(m * c * l);
         matmul_acc(
             &mut coef,
             Operand::plain(&x, l),
@@ -211,12 +232,12 @@ impl NativeMlp {
             l,
         );
         // Spatial input layer, features-major: h_r [D, L] = W_inᵀ coef_r + b.
-        let mut h = vec![0.0f32; m * d * l];
+        let mut h = zeroed(m * d * l);
         for r in 0..m {
             let hr = &mut h[r * d * l..(r + 1) * d * l];
             spatial(&self.fc_in, &coef[r * c * l..(r + 1) * c * l], l, hr);
         }
-        let mut y = vec![0.0f32; m * d * l];
+        let mut y = zeroed(m * d * l);
         let stride = self.blocks.len() * d;
         for (k, block) in self.blocks.iter().enumerate() {
             block.temporal.forward(&h, m * d, &mut y);
@@ -231,15 +252,15 @@ impl NativeMlp {
                 layer_norm_add(yr, hr, &block.gamma, &block.beta, mask, l);
             }
         }
-        let mut out = vec![0.0f32; m * c * l];
-        let mut raw = vec![0.0f32; m * j * l];
+        let mut out = zeroed(m * c * l);
+        let mut raw = zeroed(m * j * l);
         for r in 0..m {
             let hr = &h[r * d * l..(r + 1) * d * l];
             spatial(&self.fc_out, hr, l, &mut out[r * c * l..(r + 1) * c * l]);
             spatial(&self.fc_sigma, hr, l, &mut raw[r * j * l..(r + 1) * j * l]);
         }
         let inverse = inverse_operator(l, frames);
-        let mut res = vec![0.0f32; m * c * frames];
+        let mut res = zeroed(m * c * frames);
         matmul_acc(
             &mut res,
             Operand::plain(&out, l),
@@ -248,7 +269,7 @@ impl NativeMlp {
             l,
             frames,
         );
-        let mut sig = vec![0.0f32; m * j * frames];
+        let mut sig = zeroed(m * j * frames);
         matmul_acc(
             &mut sig,
             Operand::plain(&raw, l),
@@ -278,6 +299,7 @@ impl NativeMlp {
                 }
             }
         }
+        recycle([x, coef, h, y, out, raw, res, sig].into_iter().chain(skip));
         (mean, sigma)
     }
 }
