@@ -400,29 +400,33 @@ def main():
         }
     else:
         obs1 = torch.randn(1, 48, COORDS) * 0.1
-        times = []
-        with torch.inference_mode():
-            for i in range(a.iters + 3):
-                t0 = time.perf_counter()
-                obs = obs1.expand(a.samples, -1, -1)
-                m = masks(a.samples, net.h)
-                mean, sig = net(obs, m, 50)
-                _ = mean.numpy(), sig.numpy()
-                if i >= 3:
-                    times.append((time.perf_counter() - t0) * 1e3)
-        res = {
-            "median_ms": statistics.median(times),
-            "p95_ms": pct(times, 0.95),
-            "samples": a.samples,
-            "hidden": net.h,
-            "backend": "pytorch-cpu",
-            "torch": torch.__version__,
-            "threads": torch.get_num_threads(),
-            "iters": len(times),
-        }
+        res = time_prediction(lambda obs: net(obs, masks(a.samples, net.h), 50), obs1, a.samples, a.iters)
+        res["hidden"] = net.h
+    emit(res, a.json)
+
+
+def time_prediction(predict, obs1, samples, iters):
+    """The median and p95 ms of `predict` on `obs1` repeated `samples`
+    times (its masks drawn inside), over `iters` runs after 3 warm-ups."""
+    times = []
+    with torch.inference_mode():
+        for i in range(iters + 3):
+            t0 = time.perf_counter()
+            mean, sig = predict(obs1.expand(samples, -1, -1))
+            _ = mean.numpy(), sig.numpy()
+            if i >= 3:
+                times.append((time.perf_counter() - t0) * 1e3)
+    return {"median_ms": statistics.median(times), "p95_ms": pct(times, 0.95), "samples": samples,
+            "backend": "pytorch-cpu", "torch": torch.__version__, "threads": torch.get_num_threads(),
+            "iters": len(times)}
+
+
+def emit(res, path):
+    """Prints `res` as the last line (what safehri's peer reads) and writes
+    it to `path` if given."""
     print(json.dumps(res))
-    if a.json:
-        with open(a.json, "w") as f:
+    if path:
+        with open(path, "w") as f:
             json.dump(res, f, indent=2)
 
 

@@ -24,14 +24,12 @@ onnx for --export-onnx).
 import argparse
 import json
 import math
-import statistics
-import time
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from fmp_torch import export_onnx, pct, sgemm, write_calibration
+from fmp_torch import emit, export_onnx, sgemm, time_prediction, write_calibration
 
 LAYER_NORM_EPS = 1e-5
 
@@ -255,24 +253,10 @@ def main():
     if a.threads:
         torch.set_num_threads(a.threads)
     obs1 = torch.randn(1, net.t, net.c) * 0.1
-    times = []
-    with torch.inference_mode():
-        for i in range(a.iters + 3):
-            t0 = time.perf_counter()
-            obs = obs1.expand(a.samples, -1, -1)
-            in_mask, bm = masks(a.samples, net, p_input, p_hidden)
-            mean, sig = net(obs, in_mask, bm, net.p)
-            _ = mean.numpy(), sig.numpy()
-            if i >= 3:
-                times.append((time.perf_counter() - t0) * 1e3)
-    res = {"median_ms": statistics.median(times), "p95_ms": pct(times, 0.95), "samples": a.samples,
-           "hidden": net.d, "blocks": len(net.temporal), "backend": "pytorch-cpu", "torch": torch.__version__,
-           "threads": torch.get_num_threads(), "iters": len(times)}
-    print(json.dumps(res))
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f, indent=2)
-
+    res = time_prediction(lambda obs: net(obs, *masks(a.samples, net, p_input, p_hidden), net.p), obs1,
+                          a.samples, a.iters)
+    res.update({"hidden": net.d, "blocks": len(net.temporal)})
+    emit(res, a.json)
 
 if __name__ == "__main__":
     main()

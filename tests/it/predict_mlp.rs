@@ -412,6 +412,26 @@ fn torch_python() -> String {
     std::env::var("SAFEHRI_PYTHON").unwrap_or_else(|_| "python3".into())
 }
 
+/// Runs `benches/mlp_torch.py --weights WEIGHTS MODE PATH`, asserting it
+/// succeeds.
+fn mlp_twin(weights: &std::path::Path, mode: &str, path: &std::path::Path) -> std::process::Output {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/mlp_torch.py");
+    let out = std::process::Command::new(torch_python())
+        .arg(script)
+        .arg("--weights")
+        .arg(weights)
+        .arg(mode)
+        .arg(path)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "mlp_torch.py {mode} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 #[test]
 #[ignore = "needs torch (pip install -r .ci/requirements-torch.txt); run: cargo test --release -- --ignored torch_twin"]
 fn torch_twin_of_the_shipped_mlp_computes_what_the_native_pass_computes() {
@@ -460,19 +480,7 @@ fn torch_twin_of_the_shipped_mlp_computes_what_the_native_pass_computes() {
             "in_mask": in_mask, "block_masks": block_masks,
         });
         std::fs::write(&input, body.to_string()).unwrap();
-        let out = std::process::Command::new(torch_python())
-            .arg(root.join("benches/mlp_torch.py"))
-            .arg("--weights")
-            .arg(&weights)
-            .arg("--forward")
-            .arg(&input)
-            .output()
-            .expect("python runs");
-        assert!(
-            out.status.success(),
-            "the torch twin failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = mlp_twin(&weights, "--forward", &input);
         let line = String::from_utf8_lossy(&out.stdout);
         let twin: serde_json::Value =
             serde_json::from_str(line.lines().last().unwrap_or("")).unwrap();
@@ -491,19 +499,7 @@ fn torch_twin_of_the_shipped_mlp_computes_what_the_native_pass_computes() {
     // same under the same masks (the contract's masks: one per joint, and
     // the blocks' features).
     let onnx = dir.path().join("mlp.onnx");
-    let out = std::process::Command::new(torch_python())
-        .arg(root.join("benches/mlp_torch.py"))
-        .arg("--weights")
-        .arg(&weights)
-        .arg("--export-onnx")
-        .arg(&onnx)
-        .output()
-        .expect("python runs");
-    assert!(
-        out.status.success(),
-        "the ONNX export failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    mlp_twin(&weights, "--export-onnx", &onnx);
     let (net, _, _) = safehri::predict::onnx::OnnxNet::load(&onnx).unwrap();
     let names: Vec<&str> = net
         .contract()
