@@ -177,7 +177,7 @@ pub struct BenchPredictArgs {
     /// Timed predictions.
     #[arg(long, default_value_t = 50)]
     pub iters: usize,
-    /// flex or ndarray.
+    /// flex, or ndarray, cuda, wgpu with the cargo features of the same names.
     #[arg(long)]
     pub backend: Option<safehri::predict::fmp::training::Backend>,
     /// native (hand-written CPU path, default) or burn.
@@ -211,7 +211,7 @@ pub struct BenchTrainArgs {
     /// Timed steps.
     #[arg(long, default_value_t = 5)]
     pub steps: usize,
-    /// flex or ndarray.
+    /// flex, or ndarray, cuda, wgpu with the cargo features of the same names.
     #[arg(long, default_value = "flex")]
     pub backend: safehri::predict::fmp::training::Backend,
     /// The gradients' code: auto, native or burn (as `safehri train`).

@@ -113,7 +113,7 @@ pub struct TrainArgs {
     /// Continue from <out>/checkpoint.
     #[arg(long)]
     pub resume: bool,
-    /// flex or ndarray (cuda, wgpu with the cargo features of the same names).
+    /// flex (ndarray, cuda, wgpu with the cargo features of the same names).
     #[arg(long, default_value = "flex")]
     pub backend: safehri::predict::fmp::training::Backend,
     /// The gradients' code: native (the FMP's hand-written backward pass, on

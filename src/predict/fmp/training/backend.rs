@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 pub enum Backend {
     /// burn's pure-Rust CPU backend.
     Flex,
-    /// burn's ndarray CPU backend (deprecated upstream).
+    /// burn's ndarray CPU backend (deprecated upstream; cargo feature `ndarray`).
     Ndarray,
     /// CUDA (cargo feature `cuda`).
     Cuda,
@@ -48,6 +48,7 @@ impl Backend {
     pub fn device(self) -> Result<Device, String> {
         match self {
             Backend::Flex => Ok(Device::flex()),
+            #[cfg(feature = "ndarray")]
             #[allow(deprecated)]
             Backend::Ndarray => Ok(Device::ndarray()),
             #[cfg(feature = "cuda")]
