@@ -290,15 +290,9 @@ PANDA_BASE_MASS = 2.8  # estimate (fixed to the world; does not affect dynamics)
 PANDA_HAND_MASS = 0.73  # Franka Hand datasheet weight
 
 
-def panda():
-    origins = []
-    for a, d, alpha in PANDA_DH:
-        origins.append(dh_origin(a, alpha, d))
-    frames = zero_pose_frames(origins)
-    # world points at q = 0 (see README): joint frame origins
-    # j1,j2 (0,0,0.333); j3 (0,0,0.649); j4 (0.0825,0,0.649); j5,j6 (0,0,1.033); j7 (0.088,0,1.033)
-    # flange (0.088, 0, 0.926)
-    shapes = {
+def panda_shapes():
+    """The Panda's collision primitives, world coordinates at q = 0 (estimates, see README)."""
+    return {
         "panda_link0": [Cyl([0, 0, 0], [0, 0, 0.14], 0.09), Box([-0.06, 0, 0.05], [0.14, 0.16, 0.1])],
         "panda_link1": [Cap([0, 0, 0.19], [0, 0, 0.28], 0.07)],
         "panda_link2": [Cyl([0, -0.07, 0.333], [0, 0.07, 0.333], 0.07), Cap([0, 0, 0.333], [0, 0, 0.48], 0.065)],
@@ -310,6 +304,17 @@ def panda():
         "panda_link7": [Cyl([0.088, 0, 0.926], [0.088, 0, 0.99], 0.05)],
         "panda_hand": [Box([0.088, 0, 0.926 - 0.04], [0.06, 0.2, 0.08])],
     }
+
+
+def panda():
+    origins = []
+    for a, d, alpha in PANDA_DH:
+        origins.append(dh_origin(a, alpha, d))
+    frames = zero_pose_frames(origins)
+    # world points at q = 0 (see README): joint frame origins
+    # j1,j2 (0,0,0.333); j3 (0,0,0.649); j4 (0.0825,0,0.649); j5,j6 (0,0,1.033); j7 (0.088,0,1.033)
+    # flange (0.088, 0, 0.926)
+    shapes = panda_shapes()
     names = [f"panda_link{i}" for i in range(8)]
     out = '<?xml version="1.0"?>\n'
     out += "<!-- Franka-Panda-like 7-DOF arm written for safehri by robots/gen_arms.py; sources in robots/README.md -->\n"

@@ -40,6 +40,10 @@ pub struct SuiteSpec {
     /// run the same encounters with another model or inflation.
     #[serde(default)]
     pub predictor: Option<PredictorOverride>,
+    /// An arm set in every scenario (`[robot]` of the suite, paths relative
+    /// to the suite file): run the same encounters with another robot.
+    #[serde(default)]
+    pub robot: Option<crate::scenario::spec::RobotSpec>,
 }
 
 /// A suite's `[predictor]`: keys that replace each scenario's own.
@@ -55,6 +59,19 @@ pub struct PredictorOverride {
     /// The conformal level α.
     #[serde(default)]
     pub alpha: Option<f64>,
+}
+
+/// Validates a scenario after the suite `file` set its `table` keys; a
+/// problem names the suite file and the table.
+fn validate_as_set(spec: &ScenarioSpec, file: &Path, table: &str) -> Result<(), ScenarioError> {
+    spec.validate(file).map_err(|e| match e {
+        ScenarioError::Invalid { place, problem, .. } => ScenarioError::Invalid {
+            file: file.into(),
+            place: format!("{table} ({place} as the suite sets it)"),
+            problem,
+        },
+        other => other,
+    })
 }
 
 /// `i/n`: this process runs the episodes whose index modulo `n` is `i`.
@@ -155,6 +172,13 @@ impl SuiteSpec {
         let mut scenarios = Vec::new();
         for s in &suite.scenarios {
             let mut spec = ScenarioSpec::load(&dir.join(s))?;
+            if let Some(r) = &suite.robot {
+                let mut r = r.clone();
+                r.urdf = dir.join(&r.urdf);
+                r.package_paths.iter_mut().for_each(|p| *p = dir.join(&*p));
+                spec.robot = r;
+                validate_as_set(&spec, file, "robot")?;
+            }
             if let Some(o) = &suite.predictor {
                 if let Some(m) = &o.model {
                     spec.predictor.model = Some(dir.join(m));
@@ -165,14 +189,7 @@ impl SuiteSpec {
                 if let Some(a) = o.alpha {
                     spec.predictor.alpha = a;
                 }
-                spec.validate(file).map_err(|e| match e {
-                    ScenarioError::Invalid { place, problem, .. } => ScenarioError::Invalid {
-                        file: file.into(),
-                        place: format!("predictor ({place} as the suite sets it)"),
-                        problem,
-                    },
-                    other => other,
-                })?;
+                validate_as_set(&spec, file, "predictor")?;
             }
             if scenarios
                 .iter()

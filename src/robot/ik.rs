@@ -1,5 +1,6 @@
 //! Inverse kinematics of the tool point: damped least squares on the
-//! position of the chain tip's origin.
+//! position of the tool point (the tool link's origin, or the scenario's
+//! `robot.tool_offset` from it).
 
 use nalgebra::{Matrix3, Point3};
 
@@ -15,8 +16,8 @@ const DAMPING: f64 = 1e-4;
 /// Largest joint step per iteration, rad or m.
 const MAX_STEP: f64 = 0.2;
 
-/// Joint positions that put the tool point (the origin of `model`'s tip
-/// link) at `target`, starting from `seed`, within the joint limits; and how
+/// Joint positions that put the tool point ([`RobotModel::tool_point`]) at
+/// `target`, starting from `seed`, within the joint limits; and how
 /// far from `target` the tool point ends, m.
 pub fn reach(
     model: &RobotModel,
@@ -30,7 +31,7 @@ pub fn reach(
     let mut q = seed.to_vec();
     for _ in 0..ITERATIONS {
         let fk = kin.forward(&q);
-        let at = Point3::from(fk.links[tip].translation.vector);
+        let at = model.tool_point(&fk.links);
         let err = target - at;
         if err.norm() < TOLERANCE {
             break;
@@ -43,6 +44,6 @@ pub fn reach(
         }
     }
     let fk = kin.forward(&q);
-    let miss = (target - Point3::from(fk.links[tip].translation.vector)).norm();
+    let miss = (target - model.tool_point(&fk.links)).norm();
     (q, miss)
 }

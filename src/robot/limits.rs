@@ -36,18 +36,14 @@ impl JointLimits {
         let mut lower = Vec::new();
         let mut upper = Vec::new();
         let mut velocity = Vec::new();
-        for &j in &model.dof_joints {
+        for (&j, (lo, hi)) in model.dof_joints.iter().zip(model.dof_limits()) {
             let joint = &model.joints[j];
-            lower.push(if joint.lower.is_finite() {
-                joint.lower
+            lower.push(if lo.is_finite() {
+                lo
             } else {
                 -CONTINUOUS_RANGE
             });
-            upper.push(if joint.upper.is_finite() {
-                joint.upper
-            } else {
-                CONTINUOUS_RANGE
-            });
+            upper.push(if hi.is_finite() { hi } else { CONTINUOUS_RANGE });
             velocity.push(if joint.velocity.is_finite() && joint.velocity > 0.0 {
                 joint.velocity
             } else {

@@ -42,8 +42,10 @@ pub struct RobotInfo {
     pub joints: Vec<JointSummary>,
     /// Every link.
     pub links: Vec<LinkSummary>,
-    /// Link names from the root to the tip of the main chain.
+    /// Link names from the root to the tool link.
     pub chain: Vec<String>,
+    /// The tool link and why it is the tool.
+    pub tool: String,
     /// One proxy per collider.
     pub proxies: Vec<ProxySummary>,
     /// Total proxy volume over total collider volume (1 = exact).
@@ -76,6 +78,8 @@ pub struct JointSummary {
     pub dof_index: Option<usize>,
     /// The leader joint, for a mimic follower.
     pub mimic: Option<String>,
+    /// The value a coordinate off the tool's chain (a finger) is held at.
+    pub held_at: Option<f64>,
 }
 
 /// One link in [`RobotInfo`].
@@ -117,6 +121,7 @@ fn finite(v: f64) -> Option<f64> {
 impl RobotInfo {
     /// Summarises a loaded robot and its proxies.
     pub fn new(model: &RobotModel, proxies: &[Proxy]) -> Self {
+        let limits = model.dof_limits();
         let joints = model
             .joints
             .iter()
@@ -146,6 +151,7 @@ impl RobotInfo {
                     None
                 },
                 dof_index: j.dof,
+                held_at: j.dof.filter(|&d| model.is_held(d)).map(|d| limits[d].0),
                 mimic: j
                     .mimic
                     .as_ref()
@@ -203,6 +209,7 @@ impl RobotInfo {
                 .iter()
                 .map(|&l| model.links[l].name.clone())
                 .collect(),
+            tool: model.tool_reason.clone(),
             proxies: proxies_out,
             proxy_volume_ratio: if cv > 0.0 { pv / cv } else { 0.0 },
             notes: model.notes.clone(),
@@ -219,12 +226,13 @@ impl RobotInfo {
             self.name, self.file, self.dof
         );
         let _ = writeln!(s, "chain: {}", self.chain.join(" -> "));
+        let _ = writeln!(s, "tool: {}", self.tool);
         let _ = writeln!(s, "joints:");
         let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
         for j in &self.joints {
             let _ = writeln!(
                 s,
-                "  {:<24} {:<10} {} -> {}  lower {} upper {} velocity {} effort {}{}{}",
+                "  {:<24} {:<10} {} -> {}  lower {} upper {} velocity {} effort {}{}{}{}",
                 j.name,
                 j.kind.as_str(),
                 j.parent,
@@ -237,6 +245,9 @@ impl RobotInfo {
                 j.mimic
                     .as_ref()
                     .map(|m| format!("  mimics {m}"))
+                    .unwrap_or_default(),
+                j.held_at
+                    .map(|v| format!("  held at {v} (off the tool's chain)"))
                     .unwrap_or_default(),
             );
         }

@@ -367,12 +367,16 @@ impl<'a> EpisodeLoop<'a> {
         let Some(rec) = self.recorder.as_mut() else {
             return Ok(());
         };
-        let tip = self.arm.model.tip();
+        let model = &self.arm.model;
         let tool_path: Vec<Vector3<f64>> = outcome
             .plan
             .q
             .iter()
-            .map(|q| self.arm.kinematics.forward(q).links[tip].translation.vector)
+            .map(|q| {
+                model
+                    .tool_point(&self.arm.kinematics.forward(q).links)
+                    .coords
+            })
             .collect();
         let people: Vec<PersonRecord> = forecast
             .people
@@ -458,9 +462,7 @@ impl<'a> EpisodeLoop<'a> {
         self.world
             .set_command(&cmd.q, &cmd.qd)
             .or_run_error(Source::World, &self.spec.label())?;
-        let tip = self.world.fk().links[self.arm.model.tip()]
-            .translation
-            .vector;
+        let tip = self.arm.model.tool_point(&self.world.fk().links).coords;
         self.tally.command(cmd.q, tip);
         Ok(())
     }

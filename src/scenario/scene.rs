@@ -39,6 +39,8 @@ pub fn pose_iso(xyz: [f64; 3], yaw_deg: f64) -> Isometry3<f64> {
 fn load_options(spec: &ScenarioSpec) -> LoadOptions {
     LoadOptions {
         package_paths: spec.robot.package_paths.clone(),
+        tool_link: spec.robot.tool_link.clone(),
+        tool_offset: spec.robot.tool_offset,
         ..Default::default()
     }
 }
@@ -119,6 +121,8 @@ pub fn load_environment(
 ) -> Result<Vec<(RobotModel, Isometry3<f64>)>, RunError> {
     let options = LoadOptions {
         require_movable_joint: false,
+        tool_link: None,
+        tool_offset: [0.0; 3],
         ..load_options(spec)
     };
     spec.environment

@@ -93,6 +93,20 @@ pub struct RobotSpec {
     /// Extra folders searched for `package://` meshes.
     #[serde(default)]
     pub package_paths: Vec<PathBuf>,
+    /// The link whose origin is the tool point; by default the hand of a
+    /// parallel gripper or the tip of the main chain (`safehri robot info`
+    /// prints which and why).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool_link: Option<String>,
+    /// The tool point in the tool link's frame, m (e.g. a gripper's TCP
+    /// between its fingertips); 0 = the link's origin.
+    #[serde(default, skip_serializing_if = "is_origin")]
+    pub tool_offset: [f64; 3],
+}
+
+/// Whether an offset is zero (left out of a written spec).
+fn is_origin(v: &[f64; 3]) -> bool {
+    v.iter().all(|x| *x == 0.0)
 }
 
 /// A static object from a URDF (a table, a shelf).

@@ -405,3 +405,37 @@ fn the_report_says_why_unfinished_tasks_were_not_done() {
             .contains("Why the task was not done")
     );
 }
+
+#[test]
+fn a_suites_robot_table_replaces_every_scenarios_arm() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (_, scenarios) = SuiteSpec::load(&root.join("scenarios/panda-mesh.toml")).unwrap();
+    let demo = safehri::scenario::ScenarioSpec::load(&root.join("scenarios/demo.toml")).unwrap();
+    let spec = &scenarios[0];
+    assert_eq!(spec.name, "demo");
+    assert_eq!(
+        spec.robot.urdf,
+        root.join("scenarios/../robots/panda_mesh/urdf/panda.urdf")
+    );
+    assert_eq!(spec.robot.tool_offset, [0.0, 0.0, 0.1034]);
+    assert_eq!(spec.robot.base, demo.robot.base);
+    // Everything else is the scenario's own.
+    assert_eq!(spec.task, demo.task);
+    assert_eq!(spec.humans, demo.humans);
+    // A bad key the suite sets names the suite and the table.
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("bad.toml");
+    std::fs::write(
+        &suite,
+        format!(
+            "name = \"b\"\nscenarios = [\"{}\"]\n[robot]\nurdf = \"x.urdf\"\ntool_offset = [0.0, 0.0, 1e9]\n",
+            root.join("scenarios/demo.toml").display()
+        ),
+    )
+    .unwrap();
+    let e = SuiteSpec::load(&suite).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("robot (robot.tool_offset"),
+        "{e}"
+    );
+}

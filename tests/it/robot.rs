@@ -411,6 +411,125 @@ fn proxies_cover_their_links_geometry() {
     }
 }
 
+fn panda_mesh() -> PathBuf {
+    root().join("robots/panda_mesh/urdf/panda.urdf")
+}
+
+#[test]
+fn a_grippers_hand_is_the_tool_and_its_fingers_are_held() {
+    let m = load(&panda_mesh());
+    assert_eq!(m.dof(), 8);
+    assert_eq!(m.links[m.tip()].name, "panda_hand");
+    assert!(
+        m.tool_reason.contains("panda_finger_joint1") && m.tool_reason.contains("prismatic"),
+        "{}",
+        m.tool_reason
+    );
+    let finger = m.joints[m.joint_index("panda_finger_joint1").unwrap()]
+        .dof
+        .unwrap();
+    assert!(m.is_held(finger));
+    assert!((0..m.dof()).filter(|&d| d != finger).all(|d| !m.is_held(d)));
+    assert_eq!(m.dof_limits()[finger], (0.0, 0.0));
+    assert_eq!(
+        safehri::robot::JointLimits::from_model(&m).upper[finger],
+        0.0
+    );
+    // A chain that already ends in a fixed TCP link keeps it.
+    let like = load(&root().join("robots/panda_like.urdf"));
+    assert_eq!(like.links[like.tip()].name, "panda_tcp");
+    assert!(like.tool_reason.contains("tip of the main chain"));
+    // A scenario may name the tool link; the finger then is on its chain.
+    let named = load_urdf(
+        &panda_mesh(),
+        &LoadOptions {
+            tool_link: Some("panda_leftfinger".into()),
+            ..no_ros()
+        },
+    )
+    .unwrap();
+    assert_eq!(named.links[named.tip()].name, "panda_leftfinger");
+    assert!(!named.is_held(finger));
+    let e = load_urdf(
+        &panda_mesh(),
+        &LoadOptions {
+            tool_link: Some("gripper_tip".into()),
+            ..no_ros()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("panda.urdf") && e.contains("robot.tool_link") && e.contains("panda_hand"),
+        "{e}"
+    );
+    // The offset puts the tool point along the hand's axis.
+    let tcp = load_urdf(
+        &panda_mesh(),
+        &LoadOptions {
+            tool_offset: [0.0, 0.0, 0.1034],
+            ..no_ros()
+        },
+    )
+    .unwrap();
+    let fk = Kinematics::new(&tcp, Isometry3::identity()).forward(&tcp.neutral());
+    let hand = &fk.links[tcp.tip()];
+    let p = tcp.tool_point(&fk.links);
+    assert!(((p - Point3::from(hand.translation.vector)).norm() - 0.1034).abs() < 1e-12);
+    assert!((hand.inverse() * p - Point3::new(0.0, 0.0, 0.1034)).norm() < 1e-12);
+}
+
+#[test]
+fn a_collision_mesh_becomes_the_convex_hulls_of_its_pieces() {
+    let m = load(&panda_mesh());
+    // gen_panda_mesh.py writes each link's primitives as separate closed
+    // pieces of one OBJ object: one hull per piece.
+    let pieces = |name: &str| m.links[m.link_index(name).unwrap()].colliders.len();
+    assert_eq!(pieces("panda_link0"), 2);
+    assert_eq!(pieces("panda_link1"), 1);
+    assert_eq!(pieces("panda_link3"), 2);
+    assert_eq!(pieces("panda_hand"), 1);
+    let proxies = compute_proxies(&m);
+    for link in &m.links {
+        for c in &link.colliders {
+            let rapier3d::geometry::TypedShape::ConvexPolyhedron(hull) = c.shape.as_typed_shape()
+            else {
+                panic!("{}: not a hull", link.name);
+            };
+            assert!(matches!(c.source, GeometrySource::Mesh(_)));
+            // Each hull is covered by its proxy.
+            let li = m.link_index(&link.name).unwrap();
+            let own: Vec<_> = proxies.iter().filter(|p| p.link == li).collect();
+            for p in hull.points() {
+                let x = c.local * Point3::new(p.x as f64, p.y as f64, p.z as f64);
+                assert!(
+                    own.iter().any(|o| o.shape.signed_distance(&x) <= 1e-6),
+                    "{}",
+                    link.name
+                );
+            }
+        }
+    }
+    // The hulls' proxies are about as tight as the primitive arm's.
+    let ratio = |m: &RobotModel| {
+        let px = compute_proxies(m);
+        let v: f64 = px.iter().map(|p| p.shape.volume()).sum();
+        let c: f64 = m
+            .links
+            .iter()
+            .flat_map(|l| &l.colliders)
+            .map(safehri::robot::proxies::collider_volume)
+            .sum();
+        v / c
+    };
+    let mesh = ratio(&m);
+    let like = ratio(&load(&root().join("robots/panda_like.urdf")));
+    assert!(
+        mesh < 1.5 && (mesh - like).abs() < 0.1,
+        "{mesh} against {like}"
+    );
+}
+
 #[test]
 fn a_box_is_covered_by_a_capsule_along_its_long_axis() {
     let m = load(&fixture("two_link.urdf"));

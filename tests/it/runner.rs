@@ -650,3 +650,30 @@ fn conformal_inflation_needs_a_conformal_calibration_and_runs_with_one() {
         gaussian.t_star_mean_s
     );
 }
+
+#[test]
+fn a_panda_described_as_its_maker_does_reaches_every_goal_of_the_demo() {
+    // robots/panda_mesh/: mesh colliders by package://, fingers on
+    // prismatic joints, no TCP link; the suite sets it in the demo.
+    let (_, scenarios) =
+        safehri::experiment::suite::SuiteSpec::load(&root().join("scenarios/panda-mesh.toml"))
+            .unwrap();
+    let mut spec = (*scenarios[0]).clone();
+    spec.predictor.model = Some(root().join("models/fmp-default"));
+    let arm = safehri::scenario::scene::load_arm(&spec).unwrap();
+    assert_eq!(arm.model.links[arm.model.tip()].name, "panda_hand");
+    let reference = demo(20.0);
+    for c in [Condition::None, Condition::Oracle] {
+        let mesh = episode(&spec, c, 1, &EpisodeOptions::default());
+        let like = episode(&reference, c, 1, &EpisodeOptions::default());
+        assert_eq!(mesh.goals_reached, 4, "{c}: {mesh:?}");
+        assert!(mesh.goal_miss.is_none(), "{c}");
+        // The same task in about the same time as the primitive arm.
+        assert!(
+            (mesh.task_time_s - like.task_time_s).abs() < 0.25 * like.task_time_s,
+            "{c}: {} s against {} s",
+            mesh.task_time_s,
+            like.task_time_s
+        );
+    }
+}

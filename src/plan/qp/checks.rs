@@ -81,7 +81,15 @@ pub fn limit_filter(shape: &TrajectoryShape, limits: &JointLimits, x: &[f64]) ->
             let down = -(2.0 * amax * (q - lo).max(0.0)).sqrt() + amax * dt;
             let vmin_b = down.min(v + amax * dt);
             let vmax_b = up.max(v - amax * dt);
-            v = (v + dv).clamp(-vmax, vmax).clamp(vmin_b, vmax_b);
+            v = (v + dv).clamp(-vmax, vmax);
+            // Near a limit (or in a zero-width range, a held joint) the two
+            // braking bounds can cross; the velocity between them is then
+            // the one closest to stopping at the limit on both sides.
+            v = if vmin_b <= vmax_b {
+                v.clamp(vmin_b, vmax_b)
+            } else {
+                0.5 * (vmin_b + vmax_b)
+            };
             q = (q + v * dt).clamp(lo, hi);
             out[k * n + j] = q;
         }

@@ -11,7 +11,7 @@ use rapier3d_urdf::urdf_rs;
 use super::LoadOptions;
 use super::error::{UrdfError, check_finite, structure};
 use super::joints::pose_to_iso;
-use super::mesh::{check_mesh_file, load_mesh};
+use super::mesh::{check_mesh_file, convex_pieces, load_mesh};
 use super::model::{ColliderInfo, GeometrySource, LinkInfo};
 use super::packages::PackageSearch;
 
@@ -56,12 +56,14 @@ pub(super) fn load_links(
                 urdf_rs::Geometry::Mesh { filename, scale } => {
                     let resolved = searcher.resolve(file, &l.name, filename)?;
                     let shapes = load_mesh(file, &l.name, filename, &resolved, scale.map(|s| s.0))?;
-                    for (shape, pose) in shapes {
-                        colliders.push(ColliderInfo {
-                            shape,
-                            local: local * pose,
-                            source: GeometrySource::Mesh(resolved.clone()),
-                        });
+                    for (mesh, pose) in shapes {
+                        for shape in convex_pieces(&mesh) {
+                            colliders.push(ColliderInfo {
+                                shape,
+                                local: local * pose,
+                                source: GeometrySource::Mesh(resolved.clone()),
+                            });
+                        }
                     }
                     *filename = resolved.to_string_lossy().into_owned();
                 }

@@ -39,6 +39,11 @@ pub struct LoadOptions {
     /// Refuse a URDF with no revolute, continuous or prismatic joint (an arm
     /// must move; a static environment such as a table need not).
     pub require_movable_joint: bool,
+    /// The link whose origin is the tool point (`robot.tool_link`); `None`
+    /// picks it by the rule of [`RobotModel::tool_reason`].
+    pub tool_link: Option<String>,
+    /// The tool point in the tool link's frame (`robot.tool_offset`), m.
+    pub tool_offset: [f64; 3],
 }
 
 impl Default for LoadOptions {
@@ -47,6 +52,8 @@ impl Default for LoadOptions {
             package_paths: Vec::new(),
             use_ros_package_path: true,
             require_movable_joint: true,
+            tool_link: None,
+            tool_offset: [0.0; 3],
         }
     }
 }
@@ -83,6 +90,14 @@ fn build_model(
         tree::assign_coordinates(file, &tree, &parent_joint, &mut joints, options, &mut notes)?;
     let links = links::load_links(file, &mut robot, &parent_joint, options)?;
     let chain = tree::main_chain(&tree, &links, &joints);
+    let (chain, tool_reason) = tree::tool_chain(
+        file,
+        &tree,
+        &links,
+        &joints,
+        chain,
+        options.tool_link.as_deref(),
+    )?;
     if !robot.materials.is_empty() {
         notes.push("top-level <material> colours are used for display only".into());
     }
@@ -95,6 +110,8 @@ fn build_model(
         order: tree.order,
         dof_joints,
         chain,
+        tool_reason,
+        tool_offset: options.tool_offset.into(),
         notes,
         urdf: robot,
     })

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Unit, Vector3};
+use nalgebra::{Isometry3, Point3, Unit, Vector3};
 use rapier3d::geometry::SharedShape;
 use rapier3d_urdf::urdf_rs;
 
@@ -144,8 +144,15 @@ pub struct RobotModel {
     pub order: Vec<usize>,
     /// The joints behind each independent coordinate, in `q` order.
     pub dof_joints: Vec<usize>,
-    /// The main chain: link indices from the root to the tip.
+    /// The main chain: link indices from the root to the tool link.
     pub chain: Vec<usize>,
+    /// Which link is the tool and why: the scenario's `robot.tool_link`, the
+    /// hand of a parallel gripper (the link holding two or more finger
+    /// joints, which are prismatic), or the tip of the main chain.
+    pub tool_reason: String,
+    /// The tool point in the tool link's frame (`robot.tool_offset`; 0 = the
+    /// link's origin), m.
+    pub tool_offset: Vector3<f64>,
     /// What the loader ignored or assumed, one sentence each.
     pub notes: Vec<String>,
     /// The parsed URDF with every mesh path made absolute.
@@ -169,16 +176,40 @@ impl RobotModel {
         self.joints.iter().position(|j| j.name == name)
     }
 
-    /// The tip link of the main chain.
+    /// The tool link: the last link of the main chain, which carries the
+    /// tool point.
     pub fn tip(&self) -> usize {
         *self.chain.last().unwrap_or(&self.root)
     }
 
-    /// Lower and upper limits of each independent coordinate.
+    /// The tool point in the world for the link poses `links` (one per link,
+    /// as forward kinematics gives them).
+    pub fn tool_point(&self, links: &[Isometry3<f64>]) -> Point3<f64> {
+        links[self.tip()] * Point3::from(self.tool_offset)
+    }
+
+    /// Whether coordinate `d` moves no link of the main chain (a gripper's
+    /// finger below the tool link): it is then held at its neutral value,
+    /// its range that one value for the planner, the shield and the task.
+    pub fn is_held(&self, d: usize) -> bool {
+        !self.chain.contains(&self.joints[self.dof_joints[d]].child)
+    }
+
+    /// Lower and upper limits of each independent coordinate; a held one
+    /// ([`Self::is_held`]) has its neutral value for both.
     pub fn dof_limits(&self) -> Vec<(f64, f64)> {
         self.dof_joints
             .iter()
-            .map(|&j| (self.joints[j].lower, self.joints[j].upper))
+            .enumerate()
+            .map(|(d, &j)| {
+                let (lo, hi) = (self.joints[j].lower, self.joints[j].upper);
+                if self.is_held(d) {
+                    let v = neutral_value(lo, hi);
+                    (v, v)
+                } else {
+                    (lo, hi)
+                }
+            })
             .collect()
     }
 
@@ -205,13 +236,16 @@ impl RobotModel {
     pub fn neutral(&self) -> Vec<f64> {
         self.dof_limits()
             .iter()
-            .map(|&(lo, hi)| {
-                if lo <= 0.0 && 0.0 <= hi {
-                    0.0
-                } else {
-                    0.5 * (lo + hi)
-                }
-            })
+            .map(|&(lo, hi)| neutral_value(lo, hi))
             .collect()
+    }
+}
+
+/// 0 where `[lo, hi]` allows it, else the middle of the range.
+fn neutral_value(lo: f64, hi: f64) -> f64 {
+    if lo <= 0.0 && 0.0 <= hi {
+        0.0
+    } else {
+        0.5 * (lo + hi)
     }
 }

@@ -1,5 +1,5 @@
 //! The tree stage of loading: one root, every link reachable from it, the
-//! independent coordinates in tree order, and the main chain.
+//! independent coordinates in tree order, the main chain and the tool link.
 
 use std::path::Path;
 
@@ -156,6 +156,81 @@ pub(super) fn main_chain(tree: &Tree, links: &[LinkInfo], joints: &[JointInfo]) 
     }
     let tip = best.map(|(_, l)| l).unwrap_or(tree.root);
     path_to(links, joints, tip)
+}
+
+/// The tool link and why it was chosen: `requested` (a scenario's
+/// `robot.tool_link`) when given; else, where the chain ends in a finger
+/// (below a prismatic joint, no rotary joint after it), the deepest link of
+/// the chain that holds two or more prismatic joints (the hand of a
+/// parallel gripper: its fingers open and close relative to it, so it, not
+/// a finger, carries the tool); else the chain's tip. Returns the chain from the root to the tool link.
+pub(super) fn tool_chain(
+    file: &Path,
+    tree: &Tree,
+    links: &[LinkInfo],
+    joints: &[JointInfo],
+    chain: Vec<usize>,
+    requested: Option<&str>,
+) -> Result<(Vec<usize>, String), UrdfError> {
+    if let Some(name) = requested {
+        let Some(l) = links.iter().position(|l| l.name == name) else {
+            let names: Vec<&str> = links.iter().map(|l| l.name.as_str()).collect();
+            return Err(structure(
+                file,
+                "robot.tool_link",
+                format!("no link is named \"{name}\" (links: {})", names.join(", ")),
+            ));
+        };
+        return Ok((
+            path_to(links, joints, l),
+            format!("{name}: robot.tool_link"),
+        ));
+    }
+    let prismatic_children = |l: usize| -> Vec<usize> {
+        tree.children[l]
+            .iter()
+            .copied()
+            .filter(|&j| joints[j].kind == JointKind::Prismatic)
+            .collect()
+    };
+    for (k, &l) in chain.iter().enumerate().rev() {
+        let fingers = prismatic_children(l);
+        if fingers.len() >= 2 {
+            // Only where the chain's tip is itself a finger (below a
+            // prismatic joint): a fixed TCP link under the hand stays the tool.
+            let tail_kinds: Vec<JointKind> = chain[k + 1..]
+                .iter()
+                .filter_map(|&c| links[c].parent_joint.map(|j| joints[j].kind))
+                .collect();
+            let tail_ok = tail_kinds.contains(&JointKind::Prismatic)
+                && tail_kinds
+                    .iter()
+                    .all(|k| matches!(k, JointKind::Prismatic | JointKind::Fixed));
+            if tail_ok {
+                let names: Vec<&str> = fingers.iter().map(|&j| joints[j].name.as_str()).collect();
+                let reason = format!(
+                    "{}: the gripper's fingers move on the prismatic joints {} below it, so it is the last link that carries the tool (robot.tool_link names another)",
+                    links[l].name,
+                    names.join(", ")
+                );
+                return Ok((chain[..=k].to_vec(), reason));
+            }
+        }
+        let rotary = links[l]
+            .parent_joint
+            .is_some_and(|j| matches!(joints[j].kind, JointKind::Revolute | JointKind::Continuous));
+        if rotary {
+            break;
+        }
+    }
+    let tip = *chain.last().unwrap_or(&tree.root);
+    Ok((
+        chain,
+        format!(
+            "{}: the tip of the main chain (the leaf with the most rotary joints above it)",
+            links[tip].name
+        ),
+    ))
 }
 
 /// Link indices from the root to `link`.

@@ -18,6 +18,8 @@ use crate::sim::pfl::BodyRegion;
 
 /// A goal's tolerance, joint-space distance.
 const TOLERANCE_RAD: Bounds = Bounds::above(0.0, PI, "radians");
+/// A tool point's offset from its link's origin.
+const TOOL_OFFSET_M: Bounds = Bounds::closed(-2.0, 2.0, "metres");
 /// A joint-space goal's value (radians, or metres for a sliding joint); the
 /// runner checks it against the robot's limits.
 const JOINT_VALUE: Bounds = Bounds::closed(-100.0, 100.0, "joint positions (rad or m)");
@@ -184,6 +186,7 @@ impl ScenarioSpec {
     fn check_places(&self) -> Result<(), Problem> {
         numbers("robot.base", &COORDINATE_M, &self.robot.base)?;
         number("robot.base_yaw_deg", &ANGLE_DEG, self.robot.base_yaw_deg)?;
+        numbers("robot.tool_offset", &TOOL_OFFSET_M, &self.robot.tool_offset)?;
         for (i, o) in self.environment.iter().enumerate() {
             numbers(
                 &format!("environment[{i}].position"),
