@@ -53,6 +53,10 @@ pub struct PredictorOverride {
     /// The Bayesian model folder, relative to the suite file's folder.
     #[serde(default)]
     pub model: Option<PathBuf>,
+    /// The `seq2seq` condition's model folder, relative to the suite file's
+    /// folder.
+    #[serde(default)]
+    pub seq2seq_model: Option<PathBuf>,
     /// `gaussian` or `conformal`.
     #[serde(default)]
     pub inflation: Option<crate::scenario::spec::Inflation>,
@@ -188,6 +192,9 @@ impl SuiteSpec {
                 }
                 if let Some(a) = o.alpha {
                     spec.predictor.alpha = a;
+                }
+                if let Some(m) = &o.seq2seq_model {
+                    spec.predictor.seq2seq_model = Some(dir.join(m));
                 }
                 validate_as_set(&spec, file, "predictor")?;
             }

@@ -439,3 +439,36 @@ fn a_suites_robot_table_replaces_every_scenarios_arm() {
         "{e}"
     );
 }
+
+#[test]
+fn a_suites_predictor_table_sets_the_models_of_every_scenario() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("s.toml");
+    std::fs::write(
+        &suite,
+        format!(
+            "name = \"s\"\nscenarios = [\"{}\"]\n[predictor]\nmodel = \"m/fmp\"\nseq2seq_model = \"m/s2s\"\ninflation = \"conformal\"\nalpha = 0.1\n",
+            root.join("scenarios/demo.toml").display()
+        ),
+    )
+    .unwrap();
+    let (_, scenarios) = SuiteSpec::load(&suite).unwrap();
+    let p = &scenarios[0].predictor;
+    assert_eq!(p.model.as_deref(), Some(dir.path().join("m/fmp").as_path()));
+    assert_eq!(
+        p.seq2seq_model.as_deref(),
+        Some(dir.path().join("m/s2s").as_path())
+    );
+    assert_eq!(p.alpha, 0.1);
+    std::fs::write(
+        &suite,
+        format!(
+            "name = \"s\"\nscenarios = [\"{}\"]\n[predictor]\nalpha = 1.5\n",
+            root.join("scenarios/demo.toml").display()
+        ),
+    )
+    .unwrap();
+    let e = SuiteSpec::load(&suite).unwrap_err().to_string();
+    assert!(e.contains("s.toml") && e.contains("predictor ("), "{e}");
+}
