@@ -109,11 +109,11 @@ pub(super) fn load_mesh(
 /// A collision mesh as the convex hulls of its connected pieces (triangles
 /// sharing a vertex, vertices welded at a micrometre). Contact and distance
 /// queries then run GJK on a few hulls instead of on thousands of
-/// triangles: a maker's meshes (1,000-3,000 triangles a link) cost 40 times
-/// the primitive arm's episode as triangle meshes. A hull contains its
-/// piece, so the collider only grows (by the piece's concavities; a piece
-/// that is convex, as most collision meshes are, is kept exactly). A flat
-/// piece, which has no hull, stays a triangle mesh.
+/// triangles: with `robots/panda_mesh` (1,000-3,000 triangles a link) as
+/// triangle meshes, a demo episode took 1 min 43 s against about 2 s for
+/// the primitive arm. A hull contains its piece, so the collider only grows
+/// (by the piece's concavities; a convex piece is kept exactly). A mesh
+/// with a flat piece, which has no hull, stays a triangle mesh.
 pub(super) fn convex_pieces(shape: &SharedShape) -> Vec<SharedShape> {
     let Some(mesh) = shape.as_trimesh() else {
         return vec![shape.clone()];

@@ -163,7 +163,8 @@ pub(super) fn main_chain(tree: &Tree, links: &[LinkInfo], joints: &[JointInfo]) 
 /// (below a prismatic joint, no rotary joint after it), the deepest link of
 /// the chain that holds two or more prismatic joints (the hand of a
 /// parallel gripper: its fingers open and close relative to it, so it, not
-/// a finger, carries the tool); else the chain's tip. Returns the chain from the root to the tool link.
+/// a finger, carries the tool); else the chain's tip. Returns the chain
+/// from the root to the tool link.
 pub(super) fn tool_chain(
     file: &Path,
     tree: &Tree,
