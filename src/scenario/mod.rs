@@ -15,6 +15,7 @@ pub mod observer;
 pub mod replay;
 pub mod runner;
 pub mod scene;
+mod setup;
 pub mod spec;
 pub mod speed_profile;
 pub mod tally;

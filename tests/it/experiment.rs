@@ -406,6 +406,19 @@ fn the_report_says_why_unfinished_tasks_were_not_done() {
     );
 }
 
+/// A suite file `name` in `dir` over the shipped demo scenario, with the
+/// suite-level `tables` (TOML) after its scenario list.
+fn demo_suite(dir: &Path, name: &str, tables: &str) -> std::path::PathBuf {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/demo.toml");
+    let suite = dir.join(name);
+    let text = format!(
+        "name = \"s\"\nscenarios = [\"{}\"]\n{tables}",
+        demo.display()
+    );
+    std::fs::write(&suite, text).unwrap();
+    suite
+}
+
 #[test]
 fn a_suites_robot_table_replaces_every_scenarios_arm() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -424,15 +437,11 @@ fn a_suites_robot_table_replaces_every_scenarios_arm() {
     assert_eq!(spec.humans, demo.humans);
     // A bad key the suite sets names the suite and the table.
     let dir = tempfile::tempdir().unwrap();
-    let suite = dir.path().join("bad.toml");
-    std::fs::write(
-        &suite,
-        format!(
-            "name = \"b\"\nscenarios = [\"{}\"]\n[robot]\nurdf = \"x.urdf\"\ntool_offset = [0.0, 0.0, 1e9]\n",
-            root.join("scenarios/demo.toml").display()
-        ),
-    )
-    .unwrap();
+    let suite = demo_suite(
+        dir.path(),
+        "bad.toml",
+        "[robot]\nurdf = \"x.urdf\"\ntool_offset = [0.0, 0.0, 1e9]\n",
+    );
     let e = SuiteSpec::load(&suite).unwrap_err().to_string();
     assert!(
         e.contains("bad.toml") && e.contains("robot (robot.tool_offset"),
@@ -442,17 +451,12 @@ fn a_suites_robot_table_replaces_every_scenarios_arm() {
 
 #[test]
 fn a_suites_predictor_table_sets_the_models_of_every_scenario() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
-    let suite = dir.path().join("s.toml");
-    std::fs::write(
-        &suite,
-        format!(
-            "name = \"s\"\nscenarios = [\"{}\"]\n[predictor]\nmodel = \"m/fmp\"\nseq2seq_model = \"m/s2s\"\ninflation = \"conformal\"\nalpha = 0.1\n",
-            root.join("scenarios/demo.toml").display()
-        ),
-    )
-    .unwrap();
+    let suite = demo_suite(
+        dir.path(),
+        "s.toml",
+        "[predictor]\nmodel = \"m/fmp\"\nseq2seq_model = \"m/s2s\"\ninflation = \"conformal\"\nalpha = 0.1\n",
+    );
     let (_, scenarios) = SuiteSpec::load(&suite).unwrap();
     let p = &scenarios[0].predictor;
     assert_eq!(p.model.as_deref(), Some(dir.path().join("m/fmp").as_path()));
@@ -461,14 +465,7 @@ fn a_suites_predictor_table_sets_the_models_of_every_scenario() {
         Some(dir.path().join("m/s2s").as_path())
     );
     assert_eq!(p.alpha, 0.1);
-    std::fs::write(
-        &suite,
-        format!(
-            "name = \"s\"\nscenarios = [\"{}\"]\n[predictor]\nalpha = 1.5\n",
-            root.join("scenarios/demo.toml").display()
-        ),
-    )
-    .unwrap();
+    let suite = demo_suite(dir.path(), "s.toml", "[predictor]\nalpha = 1.5\n");
     let e = SuiteSpec::load(&suite).unwrap_err().to_string();
     assert!(e.contains("s.toml") && e.contains("predictor ("), "{e}");
 }
