@@ -7,6 +7,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use super::report::Report;
+use crate::scenario::encounter::{SharedEncounter, by_encounter};
 use crate::scenario::runner::{EpisodeOptions, RunContext, run_episode};
 use crate::scenario::{Episode, EpisodeMetrics, RunCondition, ScenarioSpec};
 
@@ -38,19 +39,42 @@ pub fn run_scenario(
                 lambda: None,
                 seed,
             };
-            jobs.push((episode, rec));
+            jobs.push((jobs.len(), episode, rec));
         }
     }
-    let episodes: Vec<EpisodeMetrics> = jobs
+    // The conditions of one seed run one after another in one worker,
+    // sharing the people and the learned forecasts; the seeds in parallel
+    // (fewer seeds than workers: every episode on its own).
+    let groups = by_encounter(&jobs, rayon::current_num_threads(), |(_, episode, _)| {
+        episode
+    });
+    let mut finished: Vec<(usize, EpisodeMetrics)> = groups
         .par_iter()
-        .map(|(episode, rec)| {
-            let options = EpisodeOptions {
-                record: rec.clone(),
-                record_every: 10,
-            };
-            run_episode(episode, ctx, &options).map_err(|e| e.to_string())
+        .map(|group| {
+            let shared = group
+                .first()
+                .map(|(_, e, _)| Arc::new(SharedEncounter::new(&e.scenario, e.seed)));
+            group
+                .iter()
+                .map(|(at, episode, rec)| {
+                    let options = EpisodeOptions {
+                        record: rec.clone(),
+                        record_every: 10,
+                        shared: shared.clone(),
+                    };
+                    run_episode(episode, ctx, &options)
+                        .map(|m| (*at, m))
+                        .map_err(|e| e.to_string())
+                })
+                .collect::<Result<Vec<_>, String>>()
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<Vec<_>, String>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    // Reports read the episodes in the order the jobs were listed.
+    finished.sort_by_key(|(at, _)| *at);
+    let episodes: Vec<EpisodeMetrics> = finished.into_iter().map(|(_, m)| m).collect();
     let report = Report::from_episodes(&episodes);
     Ok((episodes, report))
 }

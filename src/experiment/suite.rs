@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::io::write_json;
 use crate::scenario::condition::RunCondition;
+use crate::scenario::encounter::by_encounter;
 pub use crate::scenario::episode::{Episode, EpisodeRunner, episode_path};
 use crate::scenario::{EpisodeMetrics, ScenarioError, ScenarioSpec};
 
@@ -299,22 +300,31 @@ pub fn run_episodes(
         .build()
         .map_err(|e| SuiteError::Failed(vec![format!("cannot start {jobs} workers: {e}")]))?;
     let ran = AtomicUsize::new(0);
+    // The conditions of one encounter run one after another in one worker,
+    // sharing what does not depend on the condition; encounters in parallel.
+    let units = by_encounter(&todo, jobs.max(1), |e| e);
     let failures: Vec<String> = pool.install(|| {
-        todo.par_iter()
-            .filter_map(|e| {
-                let result = runner.run(e);
-                bar.inc(1);
-                let label = format!("{}/{}/seed-{}", e.scenario.name, e.label, e.seed);
-                match result {
-                    Ok(m) => match write_json(&e.result_path(out), &m) {
-                        Ok(()) => {
-                            ran.fetch_add(1, Ordering::Relaxed);
-                            None
-                        }
-                        Err(err) => Some(format!("{label}: writing the result: {err}")),
-                    },
-                    Err(err) => Some(format!("{label}: {err}")),
-                }
+        units
+            .par_iter()
+            .flat_map_iter(|unit| {
+                let unit: Vec<&Episode> = unit.iter().map(|e| **e).collect();
+                let mut failed = Vec::new();
+                runner.run_encounter(&unit, &mut |e, result| {
+                    bar.inc(1);
+                    let label = format!("{}/{}/seed-{}", e.scenario.name, e.label, e.seed);
+                    let failure = match result {
+                        Ok(m) => match write_json(&e.result_path(out), &m) {
+                            Ok(()) => {
+                                ran.fetch_add(1, Ordering::Relaxed);
+                                None
+                            }
+                            Err(err) => Some(format!("{label}: writing the result: {err}")),
+                        },
+                        Err(err) => Some(format!("{label}: {err}")),
+                    };
+                    failed.extend(failure);
+                });
+                failed
             })
             .collect()
     });

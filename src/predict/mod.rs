@@ -7,6 +7,7 @@ pub mod conformal;
 pub mod eval;
 pub mod fmp;
 pub mod input;
+pub mod memo;
 pub mod mlp;
 pub mod model_file;
 pub mod oms;

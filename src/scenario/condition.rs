@@ -26,6 +26,7 @@ use std::time::Instant;
 
 use crate::motion::{FPS, Motion};
 use crate::plan::{Fallback, HumanForecast, NoForecast, PlanError, PlanInput};
+use crate::predict::memo::PredictionMemo;
 use crate::predict::{
     ConstantVelocity, PredictRequest, Prediction, Predictor, Selection, Selector, ZeroVelocity,
 };
@@ -290,6 +291,10 @@ fn baseline(
     Ok(HumanForecast::from_motion(observed, &prediction.samples[0])?.advanced(lag))
 }
 
+/// A learned model's prediction for one person, with the selector's pick
+/// where the recipe gates it.
+type LearnedForecast = (Prediction, Option<Selection>);
+
 /// A condition ready to forecast: its recipe with the predictor and the
 /// selector it needs, built once per episode.
 pub struct Forecaster {
@@ -304,6 +309,9 @@ pub struct Forecaster {
     /// latency): predictors forecast this many frames more and the forecast
     /// is re-indexed from now.
     lag: usize,
+    /// Where the learned model's answers are kept for the other conditions
+    /// of the same encounter (none: every question goes to the model).
+    memo: Option<Arc<PredictionMemo>>,
 }
 
 /// What a condition made of the observations of everyone in the scene.
@@ -376,7 +384,17 @@ impl Forecaster {
             frames,
             fallback,
             lag: 0,
+            memo: None,
         }
+    }
+
+    /// The forecaster asking its learned model through `memo`: a question
+    /// another episode already asked (the same observations and seeds) is
+    /// answered with that episode's prediction, bit for bit, and the time
+    /// the model took for it.
+    pub fn with_memo(mut self, memo: Arc<PredictionMemo>) -> Self {
+        self.memo = Some(memo);
+        self
     }
 
     /// The forecaster for observations `lag` frames old (a sensing latency
@@ -422,9 +440,8 @@ impl Forecaster {
         // A learned model predicts everyone in one batched pass.
         let mut learned = match self.recipe.source {
             ForecastSource::DeterministicModel | ForecastSource::BayesianModel => {
-                let start = Instant::now();
-                let all = self.predict(observed, seed)?;
-                out.prediction_ms = Some(start.elapsed().as_secs_f64() * 1e3);
+                let (all, ms) = self.predict(observed, seed)?;
+                out.prediction_ms = Some(ms);
                 all.into_iter().map(Some).collect()
             }
             _ => vec![None; observed.len()],
@@ -525,12 +542,13 @@ impl Forecaster {
 
     /// Runs the learned model on everyone at once (person `i` with the
     /// seed [`crate::scenario::scene::person_seed`]`(seed, i)`), and the
-    /// selector on each prediction for the gated rule.
+    /// selector on each prediction for the gated rule; with the time both
+    /// took, ms (the model's as measured when it computed the prediction).
     fn predict(
         &self,
         observed: &[Motion],
         seed: u64,
-    ) -> Result<Vec<(Prediction, Option<Selection>)>, ForecastError> {
+    ) -> Result<(Vec<LearnedForecast>, f64), ForecastError> {
         let Some(model) = &self.model else {
             return Err(ForecastError::NoModel(self.condition));
         };
@@ -545,8 +563,19 @@ impl Forecaster {
                 seed: crate::scenario::scene::person_seed(seed, i),
             })
             .collect();
-        let predictions = model.predict_many(observed, &requests)?;
-        predictions
+        let (predictions, model_ms) = match &self.memo {
+            Some(memo) => {
+                let (p, ms) = memo.predict_many(model, observed, &requests)?;
+                (Arc::unwrap_or_clone(p), ms)
+            }
+            None => {
+                let start = Instant::now();
+                let p = model.predict_many(observed, &requests)?;
+                (p, start.elapsed().as_secs_f64() * 1e3)
+            }
+        };
+        let start = Instant::now();
+        let selected = predictions
             .into_iter()
             .map(|prediction| {
                 // The UMD and OMS judge the frames from now on, the horizon
@@ -563,7 +592,8 @@ impl Forecaster {
                 };
                 Ok((prediction, selection))
             })
-            .collect()
+            .collect::<Result<Vec<_>, ForecastError>>()?;
+        Ok((selected, model_ms + start.elapsed().as_secs_f64() * 1e3))
     }
 
     /// A learned prediction as obstacles, by the recipe's rule (over all of

@@ -53,4 +53,18 @@ pub fn episode_path(out: &Path, scenario: &str, label: &str, seed: u64) -> PathB
 pub trait EpisodeRunner: Sync {
     /// Runs `episode` and returns its metrics.
     fn run(&self, episode: &Episode) -> Result<EpisodeMetrics, String>;
+
+    /// Runs the episodes of one encounter (the same scenario and seed),
+    /// calling `done` as each finishes; a runner may share between them
+    /// what does not depend on the condition. Each result must be the one
+    /// [`EpisodeRunner::run`] gives. By default: one by one.
+    fn run_encounter(
+        &self,
+        episodes: &[&Episode],
+        done: &mut dyn FnMut(&Episode, Result<EpisodeMetrics, String>),
+    ) {
+        for e in episodes {
+            done(e, self.run(e));
+        }
+    }
 }

@@ -7,6 +7,7 @@
 //! ([`goal_watch`]) and the tally of the metrics ([`tally`]).
 
 pub mod condition;
+pub mod encounter;
 pub mod episode;
 pub mod error;
 pub mod goal_watch;

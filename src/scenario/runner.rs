@@ -15,6 +15,7 @@ use std::sync::{Arc, Mutex};
 use nalgebra::Vector3;
 
 use super::condition::{ConditionForecast, Forecaster, RunCondition};
+use super::encounter::SharedEncounter;
 use super::episode::{Episode, EpisodeRunner};
 use super::error::{OrRunError, RunError, Source};
 use super::goal_watch::GoalWatch;
@@ -76,6 +77,9 @@ pub struct EpisodeOptions {
     pub record: Option<PathBuf>,
     /// Record every n-th physics tick (default 10).
     pub record_every: u64,
+    /// The work this episode shares with the other conditions of its
+    /// encounter (ignored when it is another encounter's).
+    pub shared: Option<Arc<SharedEncounter>>,
 }
 
 /// The runner behind `safehri run`, `suite` and `demo`.
@@ -87,6 +91,27 @@ pub struct ScenarioRunner {
 impl EpisodeRunner for ScenarioRunner {
     fn run(&self, e: &Episode) -> Result<EpisodeMetrics, String> {
         run_episode(e, &self.context, &EpisodeOptions::default()).map_err(|err| err.to_string())
+    }
+
+    /// One after another, sharing the people and the learned forecasts.
+    fn run_encounter(
+        &self,
+        episodes: &[&Episode],
+        done: &mut dyn FnMut(&Episode, Result<EpisodeMetrics, String>),
+    ) {
+        let Some(first) = episodes.first() else {
+            return;
+        };
+        let options = EpisodeOptions {
+            shared: Some(Arc::new(SharedEncounter::new(&first.scenario, first.seed))),
+            ..EpisodeOptions::default()
+        };
+        for e in episodes {
+            done(
+                e,
+                run_episode(e, &self.context, &options).map_err(|err| err.to_string()),
+            );
+        }
     }
 }
 
@@ -175,9 +200,14 @@ impl<'a> EpisodeLoop<'a> {
             .or_run_error(Source::Robot, name)?;
         let environment = load_environment(spec)?;
         let static_obstacles = StaticObstacles::from_models(&environment);
-        let (people, encounters) = load_people(spec, episode.seed, ctx.data.as_deref())?
-            .into_iter()
-            .unzip();
+        let shared = options.shared.as_ref().filter(|s| s.serves(episode));
+        let load = || load_people(spec, episode.seed, ctx.data.as_deref());
+        let (people, encounters) = match shared {
+            Some(s) => s.people(load)?,
+            None => load()?,
+        }
+        .into_iter()
+        .unzip();
         let world = build_world(spec, &arm, people, environment)?;
         let shield = if run.shielded {
             let reads = (spec.timing.duration_s * spec.timing.control_hz as f64).ceil() as u64
@@ -246,6 +276,10 @@ impl<'a> EpisodeLoop<'a> {
             .or_run_error(Source::Planner, name)?
             .with_environment(static_obstacles);
         let (forecaster, warnings) = forecaster(spec, condition, lambda, fallback, ctx)?;
+        let forecaster = match shared {
+            Some(s) => forecaster.with_memo(s.predictions()),
+            None => forecaster,
+        };
         let t = &spec.timing;
         let task = TaskTracker::new(
             arm.goals.clone(),

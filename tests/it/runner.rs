@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use std::sync::Arc;
 
+use safehri::scenario::encounter::SharedEncounter;
 use safehri::scenario::runner::{EpisodeOptions, RunContext, run_episode};
 use safehri::scenario::{Condition, Episode, EpisodeMetrics, RunError, ScenarioSpec};
 
@@ -40,6 +41,9 @@ fn deterministic_part(m: &EpisodeMetrics) -> serde_json::Value {
     o.remove("prediction_latency");
     o.remove("planning_latency");
     o.remove("replan_times");
+    if let Some(shield) = o.get_mut("shield").and_then(|s| s.as_object_mut()) {
+        shield.remove("check_ms");
+    }
     v
 }
 
@@ -53,6 +57,64 @@ fn the_same_episode_twice_gives_identical_metrics() {
     // Another seed draws other sensor noise and dropout masks.
     let c = episode(&spec, Condition::BnnOms, 4, &EpisodeOptions::default());
     assert_ne!(deterministic_part(&a), deterministic_part(&c));
+}
+
+#[test]
+fn an_encounters_conditions_sharing_their_work_give_the_episodes_they_give_alone() {
+    use safehri::scenario::EpisodeRunner;
+    use safehri::scenario::runner::ScenarioRunner;
+    let spec = Arc::new(demo(4.0));
+    let conditions = ["bnn-mean", "bnn-oms", "bnn-oms+shield", "constant-velocity"];
+    let episodes: Vec<Episode> = conditions
+        .iter()
+        .map(|c| Episode {
+            scenario: spec.clone(),
+            condition: c.to_string(),
+            label: c.to_string(),
+            lambda: None,
+            seed: 2,
+        })
+        .collect();
+    let runner = ScenarioRunner {
+        context: RunContext::new(None),
+    };
+    let refs: Vec<&Episode> = episodes.iter().collect();
+    let mut shared = Vec::new();
+    runner.run_encounter(&refs, &mut |e, m| {
+        shared.push((e.label.clone(), m.unwrap()))
+    });
+    assert_eq!(shared.len(), conditions.len());
+    for (e, (label, m)) in episodes.iter().zip(&shared) {
+        assert_eq!(&e.label, label);
+        let alone = runner.run(e).unwrap();
+        assert_eq!(deterministic_part(&alone), deterministic_part(m), "{label}");
+        // The prediction latency is the model's, measured when it computed.
+        if e.condition.starts_with("bnn") {
+            assert!(
+                m.prediction_latency.mean_ms > 0.0,
+                "{label}: {:?}",
+                m.prediction_latency
+            );
+        }
+    }
+    // The shared forecasts are the ones the conditions would each compute:
+    // they differ only where their rules differ.
+    assert_ne!(
+        deterministic_part(&shared[0].1),
+        deterministic_part(&shared[1].1)
+    );
+    // bnn-oms asks the model every question bnn-mean asked, and no other.
+    let share = Arc::new(SharedEncounter::new(&spec, 2));
+    let options = EpisodeOptions {
+        shared: Some(share.clone()),
+        ..EpisodeOptions::default()
+    };
+    let ctx = RunContext::new(None);
+    run_episode(&episodes[0], &ctx, &options).unwrap();
+    let (_, asked) = share.predictions().counts();
+    run_episode(&episodes[1], &ctx, &options).unwrap();
+    assert!(asked > 0);
+    assert_eq!(share.predictions().counts(), (asked, asked));
 }
 
 #[test]
@@ -138,6 +200,7 @@ fn the_recording_shows_what_each_replan_decided() {
     let options = EpisodeOptions {
         record: Some(file.clone()),
         record_every: 25,
+        shared: None,
     };
     let m = episode(&spec, Condition::BnnOms, 1, &options);
     let v = super::record::read_back(&file);
@@ -548,6 +611,7 @@ fn two_people_are_observed_predicted_and_measured_each() {
     let options = EpisodeOptions {
         record: Some(record.clone()),
         record_every: 10,
+        shared: None,
     };
     let m = episode(&spec, Condition::BnnOms, 1, &options);
     // Results carry the scenario's name; its file only goes into errors.

@@ -669,6 +669,7 @@ fn a_recording_shows_when_the_shield_takes_over() {
     let options = safehri::scenario::runner::EpisodeOptions {
         record: Some(file.clone()),
         record_every: 10,
+        shared: None,
     };
     let m = safehri::scenario::runner::run_episode(&e, &RunContext::new(None), &options).unwrap();
     let stats = m.shield.unwrap();
