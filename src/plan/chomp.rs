@@ -16,8 +16,8 @@
 use std::time::{Duration, Instant};
 
 use super::costs::{CostSet, Evaluation, TrajectoryShape};
+use super::waypoints::WaypointStates;
 use super::{JointLimits, Plan, PlanError, ProxyArm};
-use crate::robot::ProxyState;
 
 /// CHOMP's budgets and step control.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,41 +69,18 @@ pub struct ChompReport {
     pub terms: Vec<(&'static str, f64)>,
 }
 
-/// Proxies at `q_0` and every waypoint of `x`.
-pub fn waypoint_states(robot: &ProxyArm, q0: &[f64], x: &[f64]) -> Vec<Vec<ProxyState>> {
-    let mut states = Vec::new();
-    waypoint_states_into(robot, q0, x, &mut states);
-    states
-}
-
-/// Like [`waypoint_states`], written into `out` (its storage reused).
-pub fn waypoint_states_into(
-    robot: &ProxyArm,
-    q0: &[f64],
-    x: &[f64],
-    out: &mut Vec<Vec<ProxyState>>,
-) {
-    let n = robot.dof();
-    let rows = 1 + x.len() / n.max(1);
-    out.truncate(rows);
-    out.resize_with(rows, Vec::new);
-    for (q, states) in std::iter::once(q0).chain(x.chunks(n)).zip(out.iter_mut()) {
-        robot.proxy_states_into(q, states);
-    }
-}
-
-/// Cost and gradient at `x`, kinematics included when needed (written
-/// into `states`, whose storage is reused).
-fn evaluate(
-    robot: &ProxyArm,
+/// Cost and gradient at `x`, the proxies placed when a term needs them
+/// (into `states`, whose storage is reused).
+fn evaluate<'r>(
+    robot: &'r ProxyArm,
     costs: &CostSet,
     shape: &TrajectoryShape,
     x: &[f64],
     grad: &mut [f64],
-    states: &mut Vec<Vec<ProxyState>>,
+    states: &mut WaypointStates<'r>,
 ) -> f64 {
     if costs.needs_kinematics() {
-        waypoint_states_into(robot, shape.q0, x, states);
+        states.place(robot, shape.q0, x);
     } else {
         states.clear();
     }
@@ -143,7 +120,7 @@ pub fn optimise(
     let mut x = init.to_vec();
     project(&mut x);
     let mut grad = vec![0.0; x.len()];
-    let mut states = Vec::new();
+    let mut states = WaypointStates::empty();
     let mut cost = evaluate(robot, costs, shape, &x, &mut grad, &mut states);
     let initial_cost = cost;
     let mut evaluations = 1;
@@ -194,7 +171,7 @@ pub fn optimise(
         }
     }
     if costs.needs_kinematics() {
-        waypoint_states_into(robot, shape.q0, &x, &mut states);
+        states.place(robot, shape.q0, &x);
     } else {
         states.clear();
     }

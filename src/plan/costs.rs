@@ -15,6 +15,7 @@ use nalgebra::{Point3, Vector3};
 
 use super::environment::StaticObstacles;
 use super::obstacles::PredictedObstacles;
+use super::waypoints::{ProxyJacobians, WaypointStates};
 use crate::motion::body::Capsule;
 use crate::robot::ProxyState;
 use crate::robot::{CapsuleDistance, capsule_distance};
@@ -43,7 +44,7 @@ pub struct Evaluation<'a> {
     /// The variables (see the module docs for the layout).
     pub x: &'a [f64],
     /// Proxies at waypoints `0..=K` (empty when no term needs kinematics).
-    pub states: &'a [Vec<ProxyState>],
+    pub states: &'a WaypointStates<'a>,
 }
 
 /// A symmetric banded matrix `K × K` (lower bandwidth `p`), the Hessian
@@ -461,13 +462,14 @@ pub fn near_pairs(
 }
 
 /// Adds `scale · ∂d/∂q` of a pair's distance into `out` (length dof):
-/// `nᵀ((1 - s) J_a + s J_b)`.
-pub fn add_distance_gradient(state: &ProxyState, pair: &NearPair, scale: f64, out: &mut [f64]) {
+/// `nᵀ((1 - s) J_a + s J_b)`, with `jac` the proxy's Jacobians.
+pub fn add_distance_gradient(jac: &ProxyJacobians, pair: &NearPair, scale: f64, out: &mut [f64]) {
     let n = pair.distance.normal;
     let s = pair.distance.s;
+    let (ja, jb) = (&jac.ja, &jac.jb);
     for (j, o) in out.iter_mut().enumerate() {
-        let ga = n.x * state.ja[(0, j)] + n.y * state.ja[(1, j)] + n.z * state.ja[(2, j)];
-        let gb = n.x * state.jb[(0, j)] + n.y * state.jb[(1, j)] + n.z * state.jb[(2, j)];
+        let ga = n.x * ja[(0, j)] + n.y * ja[(1, j)] + n.z * ja[(2, j)];
+        let gb = n.x * jb[(0, j)] + n.y * jb[(1, j)] + n.z * jb[(2, j)];
         *o += scale * ((1.0 - s) * ga + s * gb);
     }
 }
@@ -606,23 +608,28 @@ impl SpeedWeightedHinge {
                 value += dt * w * c;
                 // Through the speed: ∂w/∂v = v / w, ∂v/∂q_kp = J_m(kp) / span.
                 let f = scale * dt * c / (w * span);
-                let jm = |s: &ProxyState, j: usize| -> Vector3<f64> {
+                let jm = |s: &ProxyJacobians, j: usize| -> Vector3<f64> {
                     Vector3::new(
                         s.ja[(0, j)] + s.jb[(0, j)],
                         s.ja[(1, j)] + s.jb[(1, j)],
                         s.ja[(2, j)] + s.jb[(2, j)],
                     ) * 0.5
                 };
+                let (at_kp, at_km) = (
+                    e.states.jacobians(kp, u),
+                    (km >= 1).then(|| e.states.jacobians(km, u)),
+                );
                 for j in 0..n {
-                    grad[(kp - 1) * n + j] += f * v.dot(&jm(&e.states[kp][u], j));
-                    if km >= 1 {
-                        grad[(km - 1) * n + j] -= f * v.dot(&jm(&e.states[km][u], j));
+                    grad[(kp - 1) * n + j] += f * v.dot(&jm(at_kp, j));
+                    if let Some(at_km) = at_km {
+                        grad[(km - 1) * n + j] -= f * v.dot(&jm(at_km, j));
                     }
                 }
                 // Through the distances at waypoint k.
                 dgrad.iter_mut().for_each(|g| *g = 0.0);
+                let at_k = e.states.jacobians(k, u);
                 for (p, dc) in pairs.iter().filter(|(p, _)| p.proxy == u) {
-                    add_distance_gradient(&states[u], p, *dc, &mut dgrad);
+                    add_distance_gradient(at_k, p, *dc, &mut dgrad);
                 }
                 for j in 0..n {
                     grad[(k - 1) * n + j] += scale * dt * w * dgrad[j];

@@ -24,6 +24,7 @@ pub mod environment;
 pub mod obstacles;
 pub mod planner;
 pub mod qp;
+pub mod waypoints;
 
 pub use crate::robot::{
     ArmError, CONTINUOUS_RANGE, DEFAULT_ACCELERATION_LIMIT, DEFAULT_VELOCITY_LIMIT, JointLimits,

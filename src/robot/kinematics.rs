@@ -137,15 +137,37 @@ impl Kinematics {
     /// # Panics
     /// If `q.len()` differs from [`Self::dof`] (a programming error).
     pub fn forward(&self, q: &[f64]) -> FkResult {
+        let mut fk = FkResult {
+            links: Vec::new(),
+            joint_origins: Vec::new(),
+            joint_axes: Vec::new(),
+        };
+        self.forward_into(q, &mut fk);
+        fk
+    }
+
+    /// Like [`Self::forward`], written into `fk` (its storage reused).
+    ///
+    /// # Panics
+    /// If `q.len()` differs from [`Self::dof`] (a programming error).
+    pub fn forward_into(&self, q: &[f64], fk: &mut FkResult) {
         assert_eq!(
             q.len(),
             self.dof,
             "configuration length must equal the robot's dof"
         );
         let n = self.parent.len();
-        let mut links = vec![Isometry3::identity(); n];
-        let mut joint_origins = vec![Point3::origin(); self.joints.len()];
-        let mut joint_axes = vec![Vector3::z(); self.joints.len()];
+        let FkResult {
+            links,
+            joint_origins,
+            joint_axes,
+        } = fk;
+        links.clear();
+        links.resize(n, Isometry3::identity());
+        joint_origins.clear();
+        joint_origins.resize(self.joints.len(), Point3::origin());
+        joint_axes.clear();
+        joint_axes.resize(self.joints.len(), Vector3::z());
         for &l in &self.order {
             match self.parent[l] {
                 None => links[l] = self.base,
@@ -169,11 +191,6 @@ impl Kinematics {
                     links[l] = frame * motion;
                 }
             }
-        }
-        FkResult {
-            links,
-            joint_origins,
-            joint_axes,
         }
     }
 
@@ -304,19 +321,56 @@ impl Kinematics {
         for (px, s) in proxies.iter().zip(out.iter_mut()) {
             let (a, b, radius) = place(fk, px);
             (s.a, s.b, s.radius) = (a, b, radius);
+            self.proxy_jacobians_into(fk, px, (&a, &b), (&mut s.ja, &mut s.jb));
+        }
+    }
+
+    /// Every proxy placed by `fk` (`a`, `b`, `radius`), with Jacobians
+    /// left empty (3 × 0): for callers that compute them later, for the
+    /// proxies that need them, with [`Self::proxy_jacobians_into`].
+    pub fn place_proxies_into(&self, fk: &FkResult, proxies: &[Proxy], out: &mut Vec<ProxyState>) {
+        out.truncate(proxies.len());
+        while out.len() < proxies.len() {
+            out.push(ProxyState {
+                a: Point3::origin(),
+                b: Point3::origin(),
+                radius: 0.0,
+                ja: Matrix3xX::zeros(0),
+                jb: Matrix3xX::zeros(0),
+            });
+        }
+        for (px, s) in proxies.iter().zip(out.iter_mut()) {
+            (s.a, s.b, s.radius) = place(fk, px);
             for j in [&mut s.ja, &mut s.jb] {
-                if j.ncols() == dof {
-                    j.fill(0.0);
-                } else {
-                    *j = Matrix3xX::zeros(dof);
+                if j.ncols() != 0 {
+                    *j = Matrix3xX::zeros(0);
                 }
             }
-            self.add_point_jacobian(fk, px.link, &a, &mut s.ja);
-            if a == b {
-                s.jb.copy_from(&s.ja);
+        }
+    }
+
+    /// The Jacobians of proxy `px`'s points `a` and `b` (as placed by
+    /// `fk`) into `ja` and `jb` (resized to 3 × dof).
+    pub fn proxy_jacobians_into(
+        &self,
+        fk: &FkResult,
+        px: &Proxy,
+        (a, b): (&Point3<f64>, &Point3<f64>),
+        (ja, jb): (&mut Matrix3xX<f64>, &mut Matrix3xX<f64>),
+    ) {
+        let dof = self.dof;
+        for j in [&mut *ja, &mut *jb] {
+            if j.ncols() == dof {
+                j.fill(0.0);
             } else {
-                self.add_point_jacobian(fk, px.link, &b, &mut s.jb);
+                *j = Matrix3xX::zeros(dof);
             }
+        }
+        self.add_point_jacobian(fk, px.link, a, ja);
+        if a == b {
+            jb.copy_from(ja);
+        } else {
+            self.add_point_jacobian(fk, px.link, b, jb);
         }
     }
 }

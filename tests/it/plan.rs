@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use safehri::motion::synth::{SynthAction, SynthScript};
 use safehri::motion::{JointSet, Motion};
-use safehri::plan::chomp::{ChompConfig, optimise, waypoint_states};
+use safehri::plan::chomp::{ChompConfig, optimise};
 use safehri::plan::costs::{
     CostSet, EnvironmentCost, Evaluation, GoalCost, ObstacleCost, Smoothness, SpeedWeightedHinge,
     TrajectoryShape,
@@ -16,6 +16,7 @@ use safehri::plan::qp::{
     QpConfig, QpObstacles, QpOutcome, QpReport, default_constraints, limit_violation,
     min_clearance, refine,
 };
+use safehri::plan::waypoints::WaypointStates;
 use safehri::plan::{
     DT, MotorGuard, PlanInput, PlanSource, Planner, PlannerConfig, PredictedObstacles, ProxyArm,
     RobotState, StaticObstacle, StaticObstacles, StaticShape,
@@ -111,7 +112,7 @@ fn trajectory_clearance(
     x: &[f64],
     obstacles: &PredictedObstacles,
 ) -> f64 {
-    let states = waypoint_states(robot, q0, x);
+    let states = WaypointStates::of(robot, q0, x);
     min_clearance(&states, &robot.moving, obstacles, x.len() / robot.dof())
 }
 
@@ -177,7 +178,7 @@ fn obstacle_cost_gradient_matches_finite_differences() {
         ("all terms", costs_for(&robot, &b, &obstacles, 0.05)),
     ] {
         let eval = |x: &[f64], g: &mut [f64]| {
-            let states = waypoint_states(&robot, &a, x);
+            let states = WaypointStates::of(&robot, &a, x);
             set.evaluate(
                 &Evaluation {
                     shape: &shape,

@@ -7,7 +7,7 @@ use crate::plan::JointLimits;
 use crate::plan::costs::{NearPair, TrajectoryShape, add_distance_gradient, near_pairs};
 use crate::plan::environment::StaticObstacles;
 use crate::plan::obstacles::PredictedObstacles;
-use crate::robot::ProxyState;
+use crate::plan::waypoints::WaypointStates;
 
 /// The data a constraint writes rows from.
 pub struct QpContext<'a> {
@@ -16,7 +16,7 @@ pub struct QpContext<'a> {
     /// The linearisation point (`K · n`).
     pub x_lin: &'a [f64],
     /// Proxies at `q_0` and every waypoint of `x_lin`.
-    pub states: &'a [Vec<ProxyState>],
+    pub states: &'a WaypointStates<'a>,
     /// Limits.
     pub limits: &'a JointLimits,
     /// The people's obstacles.
@@ -254,7 +254,7 @@ fn waypoint_rows(ctx: &QpContext, b: &mut QpBuilder, k: usize, mut pairs: Vec<(N
             continue;
         }
         g.iter_mut().for_each(|v| *v = 0.0);
-        add_distance_gradient(&ctx.states[k][p.proxy], p, 1.0, &mut g);
+        add_distance_gradient(ctx.states.jacobians(k, p.proxy), p, 1.0, &mut g);
         // d + g·(q - q⁰) ≥ required  ⇔  -g·q ≤ d - required - g·q⁰.
         let x0 = &ctx.x_lin[(k - 1) * n..k * n];
         let gx0: f64 = g.iter().zip(x0).map(|(a, b)| a * b).sum();

@@ -40,10 +40,10 @@ use std::time::{Duration, Instant};
 
 use clarabel::solver::SolverStatus;
 
-use super::chomp::{waypoint_states, waypoint_states_into};
 use super::costs::{BandMatrix, CostSet, TrajectoryShape};
 use super::environment::StaticObstacles;
 use super::obstacles::PredictedObstacles;
+use super::waypoints::WaypointStates;
 use super::{JointLimits, PlanError, ProxyArm};
 use crate::robot::ProxyState;
 
@@ -216,9 +216,9 @@ pub fn refine(
     let needs_states = has_obstacles || !obstacles.environment.is_empty();
     let certified = horizon;
     let mut states = if needs_states {
-        waypoint_states(robot, shape.q0, &x)
+        WaypointStates::of(robot, shape.q0, &x)
     } else {
-        Vec::new()
+        WaypointStates::empty()
     };
     let sqp = Sqp {
         robot,
@@ -307,7 +307,7 @@ struct Sqp<'a> {
     start: Instant,
 }
 
-impl Sqp<'_> {
+impl<'a> Sqp<'a> {
     /// The true clearance of `states` over the certified waypoints
     /// (infinite without obstacles).
     fn clearance_of(&self, st: &[Vec<ProxyState>]) -> f64 {
@@ -387,7 +387,7 @@ impl Sqp<'_> {
         &self,
         step: usize,
         x: &mut [f64],
-        states: &mut Vec<Vec<ProxyState>>,
+        states: &mut WaypointStates<'a>,
         grad: &mut [f64],
         tally: &mut Tally,
     ) -> Result<Option<QpOutcome>, PlanError> {
@@ -447,7 +447,7 @@ impl Sqp<'_> {
             self.limits.clamp(q);
         }
         if self.needs_states {
-            waypoint_states_into(self.robot, shape.q0, x, states);
+            states.place(self.robot, shape.q0, x);
         }
         if self.meets_everything(states, x, LIMIT_TOLERANCE) {
             return Ok(Some(QpOutcome::Feasible));

@@ -5,7 +5,7 @@
 use super::QpConfig;
 use super::constraints::var;
 use crate::plan::costs::{BandMatrix, CostSet, Evaluation, TrajectoryShape};
-use crate::robot::ProxyState;
+use crate::plan::waypoints::WaypointStates;
 
 /// `P` (upper triangle, as triplets) and the linear term `q` of the QP's
 /// objective over `q_0 … q_horizon`.
@@ -29,7 +29,7 @@ pub(super) fn objective(
     metric: &BandMatrix,
     shape: &TrajectoryShape,
     x: &[f64],
-    states: &[Vec<ProxyState>],
+    states: &WaypointStates,
     grad: &mut [f64],
     horizon: usize,
     config: &QpConfig,
