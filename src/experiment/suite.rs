@@ -250,13 +250,16 @@ impl SuiteSpec {
     }
 }
 
-/// The episodes of one shard.
+/// The episodes of one shard: whole encounters (a scenario and seed, with
+/// every condition), dealt round-robin in the order of their first
+/// episode, so that an encounter's conditions run in one place and share
+/// their work.
 pub fn shard(episodes: Vec<Episode>, shard: Shard) -> Vec<Episode> {
-    episodes
+    by_encounter(&episodes, 0, |e| e)
         .into_iter()
         .enumerate()
         .filter(|(i, _)| i % shard.count == shard.index)
-        .map(|(_, e)| e)
+        .flat_map(|(_, group)| group.into_iter().cloned())
         .collect()
 }
 

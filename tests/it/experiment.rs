@@ -126,9 +126,19 @@ fn shards_merge_to_the_unsharded_result() {
     let whole = dir.path().join("whole");
     run_episodes(&episodes, &stand_in(None), &whole, 2, false).unwrap();
     let mut parts = Vec::new();
+    let mut placed = std::collections::HashMap::new();
     for i in 0..3 {
         let part = dir.path().join(format!("shard{i}"));
         let mine = shard(episodes.clone(), Shard { index: i, count: 3 });
+        // An encounter's conditions all run in one shard (they share work).
+        for e in &mine {
+            let at = *placed.entry((e.scenario.name.clone(), e.seed)).or_insert(i);
+            assert_eq!(
+                at, i,
+                "{} seed {} split across shards",
+                e.scenario.name, e.seed
+            );
+        }
         run_episodes(&mine, &stand_in(None), &part, 1, false).unwrap();
         parts.push(part);
     }
