@@ -56,14 +56,11 @@ impl<'r> WaypointStates<'r> {
         self.arm = Some(arm);
         self.rows.truncate(rows);
         self.rows.resize_with(rows, Vec::new);
-        while self.fk.len() < rows {
-            self.fk.push(FkResult {
-                links: Vec::new(),
-                joint_origins: Vec::new(),
-                joint_axes: Vec::new(),
-            });
-        }
-        self.fk.truncate(rows);
+        self.fk.resize_with(rows, || FkResult {
+            links: Vec::new(),
+            joint_origins: Vec::new(),
+            joint_axes: Vec::new(),
+        });
         let k = &arm.kinematics;
         for ((q, row), fk) in std::iter::once(q0)
             .chain(x.chunks(n))

@@ -307,17 +307,7 @@ impl Kinematics {
     /// Like [`Self::proxies_at`], written into `out` (resized to the
     /// proxies, its Jacobians' storage reused).
     pub fn proxies_at_into(&self, fk: &FkResult, proxies: &[Proxy], out: &mut Vec<ProxyState>) {
-        let dof = self.dof;
-        out.truncate(proxies.len());
-        while out.len() < proxies.len() {
-            out.push(ProxyState {
-                a: Point3::origin(),
-                b: Point3::origin(),
-                radius: 0.0,
-                ja: Matrix3xX::zeros(dof),
-                jb: Matrix3xX::zeros(dof),
-            });
-        }
+        out.resize_with(proxies.len(), unplaced);
         for (px, s) in proxies.iter().zip(out.iter_mut()) {
             let (a, b, radius) = place(fk, px);
             (s.a, s.b, s.radius) = (a, b, radius);
@@ -329,16 +319,7 @@ impl Kinematics {
     /// left empty (3 × 0): for callers that compute them later, for the
     /// proxies that need them, with [`Self::proxy_jacobians_into`].
     pub fn place_proxies_into(&self, fk: &FkResult, proxies: &[Proxy], out: &mut Vec<ProxyState>) {
-        out.truncate(proxies.len());
-        while out.len() < proxies.len() {
-            out.push(ProxyState {
-                a: Point3::origin(),
-                b: Point3::origin(),
-                radius: 0.0,
-                ja: Matrix3xX::zeros(0),
-                jb: Matrix3xX::zeros(0),
-            });
-        }
+        out.resize_with(proxies.len(), unplaced);
         for (px, s) in proxies.iter().zip(out.iter_mut()) {
             (s.a, s.b, s.radius) = place(fk, px);
             for j in [&mut s.ja, &mut s.jb] {
@@ -372,6 +353,18 @@ impl Kinematics {
         } else {
             self.add_point_jacobian(fk, px.link, b, jb);
         }
+    }
+}
+
+/// A proxy state not yet placed, its Jacobians empty (3 × 0; they are
+/// sized when first computed).
+fn unplaced() -> ProxyState {
+    ProxyState {
+        a: Point3::origin(),
+        b: Point3::origin(),
+        radius: 0.0,
+        ja: Matrix3xX::zeros(0),
+        jb: Matrix3xX::zeros(0),
     }
 }
 
