@@ -35,6 +35,9 @@ OURS = [
     ("MLP (siMLPe-style), 22 joints, 64-sample mean (models/mlp-local-j22)", "mlp-local-j22"),
     ("MLP 22 joints + UMD (accepted windows)", "mlp-local-j22-umd"),
     ("MLP 22 joints + UMD + OMS", "mlp-local-j22-umd-oms"),
+    ("MLP, 22 joints, 1 s predicted, 64-sample mean (models/mlp-local-j22-p25)", "mlp-local-j22-p25"),
+    ("MLP 22 joints 1 s + UMD (accepted windows)", "mlp-local-j22-p25-umd"),
+    ("MLP 22 joints 1 s + UMD + OMS", "mlp-local-j22-p25-umd-oms"),
 ]
 
 

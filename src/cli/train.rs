@@ -56,6 +56,11 @@ pub struct TrainArgs {
     /// velocity as the decoder's prior).
     #[arg(long, default_value = "absolute")]
     pub velocity: safehri::predict::fmp::config::VelocityHead,
+    /// Frames the network predicts and is trained on (default 50, 2 s at
+    /// 25 fps, what the runner plans over; the literature's table stops at
+    /// 25, 1 s).
+    #[arg(long)]
+    pub predicted: Option<usize>,
     /// Training subjects.
     #[arg(long, value_delimiter = ',', default_value = "S1,S6,S7,S8,S9")]
     pub subjects: Vec<String>,
@@ -215,6 +220,9 @@ pub fn train(args: TrainArgs) -> Result<()> {
     net.yaw_align = !args.no_yaw_align;
     net.joints = args.joints;
     net.velocity = args.velocity;
+    if let Some(p) = args.predicted {
+        net.predicted = p;
+    }
     net.validate()
         .map_err(|e| anyhow::anyhow!("model options: {e}"))?;
     let mut cfg = TrainConfig::new(net, args.out.clone());

@@ -64,6 +64,10 @@ pub struct PredictorOverride {
     /// The conformal level α.
     #[serde(default)]
     pub alpha: Option<f64>,
+    /// The Gaussian inflation factor λ (a value selected on another
+    /// subject's suite, for instance).
+    #[serde(default)]
+    pub lambda: Option<f64>,
 }
 
 /// Validates a scenario after the suite `file` set its `table` keys; a
@@ -193,6 +197,9 @@ impl SuiteSpec {
                 }
                 if let Some(a) = o.alpha {
                     spec.predictor.alpha = a;
+                }
+                if let Some(l) = o.lambda {
+                    spec.predictor.lambda = l;
                 }
                 if let Some(m) = &o.seq2seq_model {
                     spec.predictor.seq2seq_model = Some(dir.join(m));

@@ -465,7 +465,7 @@ fn a_suites_predictor_table_sets_the_models_of_every_scenario() {
     let suite = demo_suite(
         dir.path(),
         "s.toml",
-        "[predictor]\nmodel = \"m/fmp\"\nseq2seq_model = \"m/s2s\"\ninflation = \"conformal\"\nalpha = 0.1\n",
+        "[predictor]\nmodel = \"m/fmp\"\nseq2seq_model = \"m/s2s\"\ninflation = \"conformal\"\nalpha = 0.1\nlambda = 0.75\n",
     );
     let (_, scenarios) = SuiteSpec::load(&suite).unwrap();
     let p = &scenarios[0].predictor;
@@ -475,7 +475,10 @@ fn a_suites_predictor_table_sets_the_models_of_every_scenario() {
         Some(dir.path().join("m/s2s").as_path())
     );
     assert_eq!(p.alpha, 0.1);
-    let suite = demo_suite(dir.path(), "s.toml", "[predictor]\nalpha = 1.5\n");
-    let e = SuiteSpec::load(&suite).unwrap_err().to_string();
-    assert!(e.contains("s.toml") && e.contains("predictor ("), "{e}");
+    assert_eq!(p.lambda, 0.75);
+    for bad in ["alpha = 1.5", "lambda = -1.0"] {
+        let suite = demo_suite(dir.path(), "s.toml", &format!("[predictor]\n{bad}\n"));
+        let e = SuiteSpec::load(&suite).unwrap_err().to_string();
+        assert!(e.contains("s.toml") && e.contains("predictor ("), "{bad}: {e}");
+    }
 }
