@@ -479,6 +479,9 @@ fn a_suites_predictor_table_sets_the_models_of_every_scenario() {
     for bad in ["alpha = 1.5", "lambda = -1.0"] {
         let suite = demo_suite(dir.path(), "s.toml", &format!("[predictor]\n{bad}\n"));
         let e = SuiteSpec::load(&suite).unwrap_err().to_string();
-        assert!(e.contains("s.toml") && e.contains("predictor ("), "{bad}: {e}");
+        assert!(
+            e.contains("s.toml") && e.contains("predictor ("),
+            "{bad}: {e}"
+        );
     }
 }

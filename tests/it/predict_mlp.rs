@@ -36,6 +36,19 @@ fn mlp_config_with_skip(blocks: usize) -> NetConfig {
 /// that every layer (the zero-initialised heads too) holds non-zero
 /// weights; with its normalisation.
 fn trained_mlp(config: &NetConfig, steps: usize) -> (Net, safehri::predict::fmp::model::NormStats) {
+    let (net, norm, _) = trained_mlp_with_batch(config, steps);
+    (net.valid(), norm)
+}
+
+/// [`trained_mlp`] on the autodiff device, with the batch it trained on.
+fn trained_mlp_with_batch(
+    config: &NetConfig,
+    steps: usize,
+) -> (
+    Net,
+    safehri::predict::fmp::model::NormStats,
+    safehri::predict::fmp::data::Batch,
+) {
     let mut tc =
         safehri::predict::fmp::training::TrainConfig::new(config.clone(), std::env::temp_dir());
     tc.batch = 8;
@@ -74,7 +87,7 @@ fn trained_mlp(config: &NetConfig, steps: usize) -> (Net, safehri::predict::fmp:
         );
         net = n;
     }
-    (net.valid(), norm)
+    (net, norm, b)
 }
 
 fn meta_of(
@@ -336,11 +349,10 @@ fn a_few_training_steps_lower_the_mlps_loss() {
         last < first - 0.1 * first.abs().max(1e-3),
         "mlp: loss {first} → {last}: {losses:?}"
     );
-    // The native engine is the FMP's alone.
-    assert!(
-        TrainEngine::Native
-            .resolve(ModelKind::Mlp, Backend::Flex)
-            .is_err()
+    // The native engine trains the MLP too, on a CPU backend.
+    assert_eq!(
+        TrainEngine::Native.resolve(ModelKind::Mlp, Backend::Flex),
+        Ok(TrainEngine::Native)
     );
 }
 
@@ -521,4 +533,174 @@ fn torch_twin_of_the_shipped_mlp_computes_what_the_native_pass_computes() {
             .fold(0.0f32, f32::max);
         assert!(worst < 1e-4, "ONNX {name} differs by {worst} m");
     }
+}
+
+/// Native gradients of `net` (trained weights) on `b` under `masks`.
+fn native_mlp_gradients(
+    net: &Net,
+    config: &NetConfig,
+    norm: &safehri::predict::fmp::model::NormStats,
+    b: &safehri::predict::fmp::data::Batch,
+    masks: &McMasks,
+    beta: f64,
+) -> safehri::predict::mlp::gradients::MlpGradients {
+    safehri::predict::mlp::NativeMlp::from_export(&net.export(), norm, config).gradients(
+        safehri::predict::fmp::native::train::TrainBatch {
+            rows: b.size,
+            observed: &b.observed,
+            future: &b.future,
+            masks,
+        },
+        beta,
+    )
+}
+
+#[test]
+fn the_mlps_native_gradients_equal_burns_autodiff() {
+    use safehri::predict::fmp::training::batch_tensors;
+    // The shipped window (padded by two frames) with masks, and a short
+    // one (no padding) with the linear skip and no dropout.
+    let mut short = mlp_config_with_skip(2);
+    short.observed = 12;
+    short.predicted = 7;
+    short.p_input = 0.0;
+    short.p_hidden = 0.0;
+    for config in [mlp_config(3), short] {
+        let (net, norm, b) = trained_mlp_with_batch(&config, 6);
+        let device = Device::flex().autodiff();
+        let masks = McMasks::for_prediction(&config, 5, b.size);
+        for beta in [0.0, 0.5] {
+            let (obs, fut) = batch_tensors(&b, &config, &device);
+            let out = net.forward(
+                obs,
+                &masks.to_tensors(&config, &device),
+                &norm.to_tensors(config.input_features(), &device),
+                config.predicted,
+            );
+            let l = safehri::predict::mlp::training_loss(out, fut, beta);
+            let burn_loss = l.clone().into_scalar::<f32>() as f64;
+            let grads = l.backward();
+            let native = native_mlp_gradients(&net, &config, &norm, &b, &masks, beta);
+            let what = format!("{} observed, β {beta}", config.observed);
+            assert!(
+                (native.loss - burn_loss).abs() < 1e-4 * burn_loss.abs().max(1.0),
+                "{what}: loss {} against burn's {burn_loss}",
+                native.loss
+            );
+            let Net::Mlp(n) = &net else { unreachable!() };
+            let want = |t: Tensor<1>| t.into_data().try_to_vec::<f32>().unwrap();
+            let mut pairs = Vec::new();
+            type Pairs = Vec<(String, Vec<f32>, Vec<f32>)>;
+            let linear =
+                |pairs: &mut Pairs,
+                 name: &str,
+                 l: &burn::nn::Linear,
+                 g: &safehri::predict::fmp::native::train::LayerGrad| {
+                    let w = l
+                        .weight
+                        .val()
+                        .grad(&grads)
+                        .unwrap()
+                        .into_data()
+                        .try_to_vec::<f32>()
+                        .unwrap();
+                    let bias = l.bias.as_ref().unwrap().val().grad(&grads).unwrap();
+                    pairs.push((format!("{name}.weight"), g.w.clone(), w));
+                    pairs.push((format!("{name}.bias"), g.b.clone(), want(bias)));
+                };
+            linear(&mut pairs, "fc_in", &n.fc_in, &native.fc_in);
+            linear(&mut pairs, "fc_out", &n.fc_out, &native.fc_out);
+            linear(&mut pairs, "fc_sigma", &n.fc_sigma, &native.fc_sigma);
+            if let (Some(s), Some(g)) = (&n.skip, &native.skip) {
+                linear(&mut pairs, "skip", s, g);
+            }
+            for (k, (block, g)) in n.blocks.iter().zip(&native.blocks).enumerate() {
+                linear(
+                    &mut pairs,
+                    &format!("blocks.{k}.temporal"),
+                    &block.temporal,
+                    &g.temporal,
+                );
+                pairs.push((
+                    format!("blocks.{k}.gamma"),
+                    g.gamma.clone(),
+                    want(block.gamma.val().grad(&grads).unwrap()),
+                ));
+                pairs.push((
+                    format!("blocks.{k}.beta"),
+                    g.beta.clone(),
+                    want(block.beta.val().grad(&grads).unwrap()),
+                ));
+            }
+            assert_eq!(
+                pairs.len(),
+                6 + 4 * n.blocks.len() + 2 * usize::from(n.skip.is_some())
+            );
+            let largest = |v: &[f32]| v.iter().fold(0.0f32, |a, x| a.max(x.abs()));
+            let weight_scale: std::collections::HashMap<String, f32> = pairs
+                .iter()
+                .filter(|(name, _, _)| name.ends_with("temporal.weight"))
+                .map(|(name, _, want)| (name.replace(".weight", ""), largest(want)))
+                .collect();
+            for (name, got, want) in pairs {
+                assert_eq!(got.len(), want.len(), "{what}: {name}");
+                if let Some(w) = name
+                    .strip_suffix(".bias")
+                    .and_then(|layer| weight_scale.get(layer))
+                {
+                    // A temporal map's bias adds the same to every feature,
+                    // which the LayerNorm after it removes: its gradient is
+                    // zero but for rounding, in both passes.
+                    assert!(
+                        largest(&got).max(largest(&want)) <= 1e-3 * w,
+                        "{what}: {name}: {} and burn's {} against the weights' {w}",
+                        largest(&got),
+                        largest(&want)
+                    );
+                    continue;
+                }
+                let scale = largest(&want);
+                assert!(scale > 0.0, "{what}: {name} has a zero gradient");
+                let worst = got
+                    .iter()
+                    .zip(&want)
+                    .fold(0.0f32, |a, (g, w)| a.max((g - w).abs()));
+                assert!(
+                    worst <= 1e-3 * scale,
+                    "{what}: {name}: largest difference {worst} against a largest gradient {scale}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_mlps_native_gradients_do_not_depend_on_the_thread_count() {
+    let config = mlp_config(2);
+    let (net, norm, b) = trained_mlp_with_batch(&config, 2);
+    let net = net.valid();
+    // More rows than one chunk of the native pass.
+    let rows = 70;
+    let pick = |v: &[f32], per: usize| -> Vec<f32> {
+        (0..rows)
+            .flat_map(|r| v[(r % b.size) * per..(r % b.size + 1) * per].to_vec())
+            .collect()
+    };
+    let c = config.coords();
+    let big = safehri::predict::fmp::data::Batch {
+        size: rows,
+        observed: pick(&b.observed, config.observed * c),
+        future: pick(&b.future, config.predicted * c),
+    };
+    let masks = McMasks::for_prediction(&config, 9, rows);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| native_mlp_gradients(&net, &config, &norm, &big, &masks, 0.5))
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.loss.to_bits(), two.loss.to_bits());
+    assert_eq!(one, two);
 }

@@ -18,9 +18,10 @@
 //! last observed root, yaw-aligned), normalisation statistics (the position
 //! part), training data, loop, model files and inference; only the network
 //! ([`model`]), its loss, the DCT ([`dct`]) and its native forward pass
-//! ([`native`]) are its own.
+//! ([`native`]) and its gradients ([`gradients`]) are its own.
 
 pub mod dct;
+pub mod gradients;
 pub mod loss;
 pub mod model;
 pub mod native;

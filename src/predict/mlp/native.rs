@@ -39,33 +39,53 @@ fn recycle(buffers: impl IntoIterator<Item = Vec<f32>>) {
 
 /// One block's weights.
 #[derive(Clone, Debug)]
-struct Block {
-    temporal: Dense,
-    gamma: Vec<f32>,
-    beta: Vec<f32>,
+pub(super) struct Block {
+    pub(super) temporal: Dense,
+    pub(super) gamma: Vec<f32>,
+    pub(super) beta: Vec<f32>,
+}
+
+/// What a training forward pass keeps for the backward pass
+/// ([`super::gradients`]), per chunk of rows.
+#[derive(Default)]
+pub(super) struct ForwardCache {
+    /// The normalised, masked, padded window `[m·C, L]`.
+    pub(super) x: Vec<f32>,
+    /// Its DCT coefficients `[m·C, L]`.
+    pub(super) coef: Vec<f32>,
+    /// Each block's input `[m·D, L]`.
+    pub(super) block_in: Vec<Vec<f32>>,
+    /// Each block's LayerNorm output before scale and shift `[m·D, L]`.
+    pub(super) normed: Vec<Vec<f32>>,
+    /// Each block's LayerNorm inverse deviation per time coefficient `[m·L]`.
+    pub(super) inv_std: Vec<Vec<f32>>,
+    /// The last block's output `[m·D, L]`.
+    pub(super) h_last: Vec<f32>,
+    /// σ's raw values per joint before the softplus `[m·J, F]`.
+    pub(super) raw_sigma: Vec<f32>,
 }
 
 /// The native MLP.
 #[derive(Clone, Debug)]
 pub struct NativeMlp {
-    coords: usize,
-    hidden: usize,
-    observed: usize,
-    predicted: usize,
-    length: usize,
+    pub(super) coords: usize,
+    pub(super) hidden: usize,
+    pub(super) observed: usize,
+    pub(super) predicted: usize,
+    pub(super) length: usize,
     mean: Vec<f32>,
     inv_std: Vec<f32>,
-    std: Vec<f32>,
-    fc_in: Dense,
-    blocks: Vec<Block>,
-    fc_out: Dense,
-    fc_sigma: Dense,
-    skip: Option<Dense>,
+    pub(super) std: Vec<f32>,
+    pub(super) fc_in: Dense,
+    pub(super) blocks: Vec<Block>,
+    pub(super) fc_out: Dense,
+    pub(super) fc_sigma: Dense,
+    pub(super) skip: Option<Dense>,
     dct: Vec<f32>,
-    sigma_scale: f32,
+    pub(super) sigma_scale: f32,
     sigma_min: f32,
     use_in_masks: bool,
-    use_block_masks: bool,
+    pub(super) use_block_masks: bool,
 }
 
 /// A named weight of an export list ([`super::model::MlpNet::export`]).
@@ -174,7 +194,7 @@ impl NativeMlp {
         let threads = rayon::current_num_threads();
         let per = row_obs.len().div_ceil(threads.max(1)).max(MIN_CHUNK_ROWS);
         if threads < 2 || row_obs.len() <= per {
-            return self.forward_rows(&row_obs, masks, frames);
+            return self.forward_rows(&row_obs, masks, frames, None);
         }
         use rayon::prelude::*;
         let starts: Vec<usize> = (0..row_obs.len()).step_by(per).collect();
@@ -182,7 +202,7 @@ impl NativeMlp {
             .par_iter()
             .map(|&s| {
                 let e = (s + per).min(row_obs.len());
-                self.forward_rows(&row_obs[s..e], &masks.rows(s..e), frames)
+                self.forward_rows(&row_obs[s..e], &masks.rows(s..e), frames, None)
             })
             .collect();
         let (mut mean, mut sigma) = (Vec::new(), Vec::new());
@@ -194,8 +214,15 @@ impl NativeMlp {
     }
 
     /// The forward pass of rows whose observations are `obs[r]`, under the
-    /// masks' rows in order.
-    fn forward_rows(&self, obs: &[&[f32]], masks: &McMasks, frames: usize) -> (Vec<f32>, Vec<f32>) {
+    /// masks' rows in order; with `cache`, what the backward pass needs is
+    /// kept there (the results are the same either way).
+    pub(super) fn forward_rows(
+        &self,
+        obs: &[&[f32]],
+        masks: &McMasks,
+        frames: usize,
+        mut cache: Option<&mut ForwardCache>,
+    ) -> (Vec<f32>, Vec<f32>) {
         let (c, d, l, t) = (self.coords, self.hidden, self.length, self.observed);
         let j = c / 3;
         let m = obs.len();
@@ -231,6 +258,10 @@ impl NativeMlp {
             l,
             l,
         );
+        if let Some(cache) = cache.as_deref_mut() {
+            cache.x = x.clone();
+            cache.coef = coef.clone();
+        }
         // Spatial input layer, features-major: h_r [D, L] = W_inᵀ coef_r + b.
         let mut h = zeroed(m * d * l);
         for r in 0..m {
@@ -241,6 +272,10 @@ impl NativeMlp {
         let stride = self.blocks.len() * d;
         for (k, block) in self.blocks.iter().enumerate() {
             block.temporal.forward(&h, m * d, &mut y);
+            let mut kept = cache.as_deref_mut().map(|cache| {
+                cache.block_in.push(h.clone());
+                (vec![0.0f32; m * d * l], vec![0.0f32; m * l])
+            });
             for r in 0..m {
                 let mask = self
                     .use_block_masks
@@ -249,8 +284,21 @@ impl NativeMlp {
                     &y[r * d * l..(r + 1) * d * l],
                     &mut h[r * d * l..(r + 1) * d * l],
                 );
-                layer_norm_add(yr, hr, &block.gamma, &block.beta, mask, l);
+                let keep = kept.as_mut().map(|(n, inv)| {
+                    (
+                        &mut n[r * d * l..(r + 1) * d * l],
+                        &mut inv[r * l..(r + 1) * l],
+                    )
+                });
+                layer_norm_add(yr, hr, (&block.gamma, &block.beta), mask, l, keep);
             }
+            if let (Some(cache), Some((n, inv))) = (cache.as_deref_mut(), kept) {
+                cache.normed.push(n);
+                cache.inv_std.push(inv);
+            }
+        }
+        if let Some(cache) = cache.as_deref_mut() {
+            cache.h_last = h.clone();
         }
         let mut out = zeroed(m * c * l);
         let mut raw = zeroed(m * j * l);
@@ -278,6 +326,9 @@ impl NativeMlp {
             l,
             frames,
         );
+        if let Some(cache) = cache {
+            cache.raw_sigma = sig.clone();
+        }
         if let Some(skip) = &skip {
             let p = self.predicted;
             for (row, srow) in res.chunks_mut(frames).zip(skip.chunks(p)) {
@@ -321,14 +372,15 @@ fn spatial(layer: &Dense, x: &[f32], l: usize, out: &mut [f32]) {
 }
 
 /// `h += mask ⊙ LN(y)` for one row, `y` and `h` `[D, L]`, the LayerNorm over
-/// the `D` features of each time coefficient.
+/// the `D` features of each time coefficient; with `keep`, the normalised
+/// values `[D, L]` and each coefficient's inverse deviation `[L]` go there.
 fn layer_norm_add(
     y: &[f32],
     h: &mut [f32],
-    gamma: &[f32],
-    beta: &[f32],
+    (gamma, beta): (&[f32], &[f32]),
     mask: Option<&[f32]>,
     l: usize,
+    mut keep: Option<(&mut [f32], &mut [f32])>,
 ) {
     let d = gamma.len();
     let mut mean = vec![0.0f32; l];
@@ -350,10 +402,16 @@ fn layer_norm_add(
         .map(|v| 1.0 / (v / d as f32 + LAYER_NORM_EPS).sqrt())
         .collect();
     for (i, (hrow, yrow)) in h.chunks_mut(l).zip(y.chunks(l)).enumerate() {
-        let keep = mask.map_or(1.0, |m| m[i]);
+        let on = mask.map_or(1.0, |m| m[i]);
         for s in 0..l {
-            let n = (yrow[s] - mean[s]) * inv[s] * gamma[i] + beta[i];
-            hrow[s] += n * keep;
+            let normed = (yrow[s] - mean[s]) * inv[s];
+            if let Some((n, _)) = keep.as_mut() {
+                n[i * l + s] = normed;
+            }
+            hrow[s] += (normed * gamma[i] + beta[i]) * on;
         }
+    }
+    if let Some((_, kept_inv)) = keep {
+        kept_inv.copy_from_slice(&inv);
     }
 }

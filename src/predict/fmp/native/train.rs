@@ -35,14 +35,16 @@ pub struct LayerGrad {
 }
 
 impl LayerGrad {
-    fn zeros(d: &Dense) -> Self {
+    /// Zeros shaped as `d`'s weight and bias.
+    pub(crate) fn zeros(d: &Dense) -> Self {
         LayerGrad {
             w: vec![0.0; d.d_in * d.d_out],
             b: vec![0.0; d.d_out],
         }
     }
 
-    fn add(&mut self, other: &LayerGrad) {
+    /// Adds `other` element by element.
+    pub(crate) fn add(&mut self, other: &LayerGrad) {
         for (a, b) in self.w.iter_mut().zip(&other.w) {
             *a += b;
         }

@@ -17,17 +17,20 @@ use crate::predict::fmp::data::Batch;
 use crate::predict::fmp::masks::{McMasks, sample_seed};
 use crate::predict::fmp::model::NormStats;
 use crate::predict::fmp::native::NativeNet;
-use crate::predict::fmp::native::train::TrainBatch;
+use crate::predict::fmp::native::train::{LayerGrad, TrainBatch};
 use crate::predict::fmp::{Net, loss};
 
 /// Which code computes a training step's gradients.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TrainEngine {
-    /// The native pass for the FMP on a CPU backend, burn otherwise.
+    /// The native pass for the FMP and the MLP on a CPU backend, burn
+    /// otherwise.
     Auto,
     /// The hand-written forward and backward pass
-    /// ([`crate::predict::fmp::native::train`]): the FMP on a CPU backend.
+    /// ([`crate::predict::fmp::native::train`],
+    /// [`crate::predict::mlp::gradients`]): the FMP and the MLP on a CPU
+    /// backend.
     Native,
     /// burn's autodiff (the reference; every network and backend).
     Burn,
@@ -62,11 +65,12 @@ impl TrainEngine {
     /// error for a native request it cannot serve.
     pub fn resolve(self, kind: ModelKind, backend: Backend) -> Result<TrainEngine, String> {
         let cpu = matches!(backend, Backend::Flex | Backend::Ndarray);
+        let native = matches!(kind, ModelKind::Fmp | ModelKind::Mlp);
         match self {
-            TrainEngine::Auto if kind == ModelKind::Fmp && cpu => Ok(TrainEngine::Native),
+            TrainEngine::Auto if native && cpu => Ok(TrainEngine::Native),
             TrainEngine::Auto => Ok(TrainEngine::Burn),
-            TrainEngine::Native if kind != ModelKind::Fmp => Err(format!(
-                "the native training engine has the FMP's gradients only, not {kind}'s: use --engine burn"
+            TrainEngine::Native if !native => Err(format!(
+                "the native training engine has the FMP's and the MLP's gradients, not {kind}'s: use --engine burn"
             )),
             TrainEngine::Native if !cpu => Err(format!(
                 "the native training engine runs on the CPU, not on backend {backend}: use --engine burn"
@@ -118,6 +122,15 @@ pub fn train_step(
             unreachable!("an FMP, matched above")
         };
         return (Net::Fmp(optim.step(lr, n, g)), value);
+    }
+    if engine == TrainEngine::Native
+        && let Net::Mlp(n) = &net
+    {
+        let (g, value) = native_mlp_gradients(&net, n, b, masks, norm, config, beta_nll, device);
+        let Net::Mlp(n) = net else {
+            unreachable!("an MLP, matched above")
+        };
+        return (Net::Mlp(optim.step(lr, n, g)), value);
     }
     let (obs, fut) = batch_tensors(b, config, device);
     let mt = masks.to_tensors(config, device);
@@ -190,6 +203,67 @@ fn native_gradients(
                 Tensor::<1>::from_data(TensorData::new(grad.b, [d_out]), &inner),
             );
         }
+    }
+    (params, g.loss)
+}
+
+/// The native pass's gradients of an MLP step, as burn's optimiser takes
+/// them, and the loss.
+#[allow(clippy::too_many_arguments)]
+fn native_mlp_gradients(
+    net: &Net,
+    n: &crate::predict::mlp::MlpNet,
+    b: &Batch,
+    masks: &McMasks,
+    norm: &NormStats,
+    config: &NetConfig,
+    beta_nll: f64,
+    device: &Device,
+) -> (GradientsParams, f64) {
+    let native = crate::predict::mlp::NativeMlp::from_export(&net.export(), norm, config);
+    let g = native.gradients(
+        TrainBatch {
+            rows: b.size,
+            observed: &b.observed,
+            future: &b.future,
+            masks,
+        },
+        beta_nll,
+    );
+    let inner = device.clone().inner();
+    let mut params = GradientsParams::new();
+    let mut layer = |l: &burn::nn::Linear, grad: &LayerGrad| {
+        let [d_in, d_out] = l.weight.val().dims();
+        params.register(
+            l.weight.id,
+            Tensor::<2>::from_data(TensorData::new(grad.w.clone(), [d_in, d_out]), &inner),
+        );
+        if let Some(bias) = &l.bias {
+            params.register(
+                bias.id,
+                Tensor::<1>::from_data(TensorData::new(grad.b.clone(), [d_out]), &inner),
+            );
+        }
+    };
+    layer(&n.fc_in, &g.fc_in);
+    layer(&n.fc_out, &g.fc_out);
+    layer(&n.fc_sigma, &g.fc_sigma);
+    if let (Some(s), Some(gs)) = (&n.skip, &g.skip) {
+        layer(s, gs);
+    }
+    for (block, gb) in n.blocks.iter().zip(&g.blocks) {
+        layer(&block.temporal, &gb.temporal);
+    }
+    for (block, gb) in n.blocks.iter().zip(&g.blocks) {
+        let d = gb.gamma.len();
+        params.register(
+            block.gamma.id,
+            Tensor::<1>::from_data(TensorData::new(gb.gamma.clone(), [d]), &inner),
+        );
+        params.register(
+            block.beta.id,
+            Tensor::<1>::from_data(TensorData::new(gb.beta.clone(), [d]), &inner),
+        );
     }
     (params, g.loss)
 }
