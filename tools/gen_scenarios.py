@@ -245,6 +245,30 @@ S9VAL_PREDICTOR = ('[predictor]\nmodel = "../../models/fmp-s9val"\n'
 # Extra bnn-oms episodes at these λ for the collision-rate / task-time front.
 SWEEP = "lambda_sweep = [0.5, 2.0, 3.0]\n"
 
+# λ for the MLP's `bnn-oms`, selected on S9 (issue 26 item 4): the
+# `<arm>-mlp-lambda` suite on S9 runs constant velocity, the MLP's
+# `bnn-mean` (its S9 figures beside S11's) and `bnn-oms` at the default
+# 1.28 and at each of these; the rule, fixed before the run,
+# keeps the λ with the most goals among those whose unsafe-contact and
+# any-contact rates are below constant velocity's on S9. The
+# `<arm>-mlp-s9lambda` suite on S11 runs the λ each arm's rule kept.
+MLP_LAMBDA_GRID = [0.0, 0.25, 0.5, 0.75, 1.0]
+MLP_LAMBDA_S9 = {}
+
+
+def mlp_lambda_suite(arm, every, lam=None):
+    """Constant velocity and the MLP's `bnn-oms`: the λ grid (S9) or the
+    λ selected on S9 (`lam`, S11)."""
+    sweep = "" if lam is not None else (
+        "lambda_sweep = [" + ", ".join(str(v) for v in MLP_LAMBDA_GRID) + "]\n")
+    conditions = '["constant-velocity", "bnn-mean", "bnn-oms"]' if lam is None else \
+        '["constant-velocity", "bnn-oms"]'
+    tail = (f"conditions = {conditions}\n" + sweep
+            + f'\n[predictor]\nmodel = "{MLP_MODEL}"\n'
+            + (f"lambda = {lam}\n" if lam is not None else ""))
+    group = "mlp-lambda" if lam is None else "mlp-s9lambda"
+    return SUITE.format(arm=arm, group=group, scenarios="\n".join(every), sweep=tail)
+
 
 def s9val_suite(arm, every):
     """The `<arm>-s9val` suite over the clips `every`."""
@@ -312,7 +336,11 @@ def main():
                 SUITE.format(arm=arm, group=f"{group}-noise20", scenarios="\n".join(noisy), sweep=""))
         (root / f"{arm}-s9val.toml").write_text(s9val_suite(arm, every))
         if not report:
+            (root / f"{arm}-mlp-lambda.toml").write_text(mlp_lambda_suite(arm, every))
             continue
+        if arm in MLP_LAMBDA_S9:
+            (root / f"{arm}-mlp-s9lambda.toml").write_text(
+                mlp_lambda_suite(arm, every, MLP_LAMBDA_S9[arm]))
         # Every clip again with bnn-oms falling back to constant velocity on a
         # UMD rejection (the default suites fall back to reactive + 0.3 m).
         (root / f"{arm}-cv-fallback.toml").write_text(
