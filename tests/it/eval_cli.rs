@@ -1,4 +1,4 @@
-//! The `safehri eval` and `safehri experiment` commands end to end: table,
+//! The `safehri eval`, `safehri experiment` and `safehri train` commands end
 //! JSON, and clear errors.
 
 use std::process::Command;
@@ -393,4 +393,60 @@ fn fit_reach_prints_a_shield_table_a_scenario_reads() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--frames 0"));
+}
+
+#[test]
+fn train_predicted_sets_the_frames_a_model_is_trained_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m");
+    let out = safehri()
+        .args([
+            "train",
+            "--synthetic",
+            "--model",
+            "mlp",
+            "--blocks",
+            "1",
+            "--predicted",
+            "25",
+            "--subjects",
+            "S1",
+            "--val-subject",
+            "S1",
+            "--actions",
+            "synth-walking",
+            "--batch",
+            "4",
+            "--steps",
+            "2",
+            "--stride",
+            "40",
+            "--val-every",
+            "2",
+            "--val-windows",
+            "4",
+            "--checkpoint-every",
+            "2",
+            "--out",
+        ])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let meta = super::common::read_json(&model.join("model.json"));
+    assert_eq!(meta["net"]["predicted"], 25);
+    assert_eq!(meta["net"]["observed"], 48);
+    // A model cannot be trained on no frames.
+    let out = safehri()
+        .args(["train", "--synthetic", "--predicted", "0", "--out"])
+        .arg(dir.path().join("none"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("predicted = 0"), "{err}");
 }
