@@ -1,5 +1,5 @@
 //! The `safehri eval`, `safehri experiment` and `safehri train` commands end
-//! JSON, and clear errors.
+//! to end: table, JSON, model files, and clear errors.
 
 use std::process::Command;
 
