@@ -135,6 +135,10 @@ pub struct TrainArgs {
     /// augmentation, m (default: half of --augment-noise-m).
     #[arg(long)]
     pub augment_val_noise_m: Option<f64>,
+    /// Under augmentation, the share of training windows observed clean (no
+    /// noise, no filter), in [0, 1].
+    #[arg(long, default_value_t = 0.0)]
+    pub augment_clean_share: f64,
     /// The filter of augmented windows (the runner's `[sensing] filter`).
     #[arg(long, default_value = "kalman-ca")]
     pub augment_filter: safehri::predict::input::ObservationFilter,
@@ -263,13 +267,14 @@ pub fn train(args: TrainArgs) -> Result<()> {
     if args.augment_noise_m > 0.0 {
         cfg.augmentation = Some(safehri::predict::fmp::training::NoiseAugmentation {
             max_noise_m: args.augment_noise_m,
+            clean_share: args.augment_clean_share,
             validation_noise_m: args
                 .augment_val_noise_m
                 .unwrap_or(args.augment_noise_m / 2.0),
             filter: args.augment_filter,
         });
-    } else if args.augment_val_noise_m.is_some() {
-        bail!("--augment-val-noise-m needs --augment-noise-m above 0");
+    } else if args.augment_val_noise_m.is_some() || args.augment_clean_share > 0.0 {
+        bail!("--augment-val-noise-m and --augment-clean-share need --augment-noise-m above 0");
     }
     cfg.init = args.init;
     let r = run_train(source.as_ref(), &cfg)?;

@@ -191,6 +191,7 @@ fn beta_nll_weights_each_term_by_sigma_without_changing_eq_3_at_beta_0() {
 fn augmentation() -> safehri::predict::fmp::training::NoiseAugmentation {
     safehri::predict::fmp::training::NoiseAugmentation {
         max_noise_m: 0.02,
+        clean_share: 0.0,
         validation_noise_m: 0.01,
         filter: safehri::predict::input::ObservationFilter::KalmanCa,
     }
@@ -254,6 +255,36 @@ fn augmented_training_sees_noisy_filtered_observations_and_clean_futures() {
         a.validation_batch(&seqs, &refs, &c.net, 0),
         "validation is fixed"
     );
+    // A clean share: that share of windows is the clean batch's, the others
+    // noisy; all clean is the clean batch.
+    let window = (c.net.observed * 51, p * 51);
+    let all_clean = safehri::predict::fmp::training::NoiseAugmentation {
+        clean_share: 1.0,
+        ..a
+    };
+    assert_eq!(all_clean.training_batch(&seqs, &refs, &c.net, 0, 3), clean);
+    let half = safehri::predict::fmp::training::NoiseAugmentation {
+        clean_share: 0.5,
+        ..a
+    };
+    let mixed = half.training_batch(&seqs, &refs, &c.net, 0, 3);
+    let is_clean = |w: usize| {
+        mixed.observed[w * window.0..(w + 1) * window.0]
+            == clean.observed[w * window.0..(w + 1) * window.0]
+            && mixed.future[w * window.1..(w + 1) * window.1]
+                == clean.future[w * window.1..(w + 1) * window.1]
+    };
+    let clean_windows = (0..refs.len()).filter(|&w| is_clean(w)).count();
+    assert!(
+        clean_windows > 0 && clean_windows < refs.len(),
+        "{clean_windows} of {} windows clean",
+        refs.len()
+    );
+    let bad = safehri::predict::fmp::training::NoiseAugmentation {
+        clean_share: 1.5,
+        ..a
+    };
+    assert!(bad.validate().unwrap_err().contains("clean_share"));
 }
 
 #[test]

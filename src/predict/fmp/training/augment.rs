@@ -18,6 +18,12 @@ use crate::predict::input::{ObservationFilter, SensorModel};
 pub struct NoiseAugmentation {
     /// Each training window's noise is drawn uniformly from [0, this], m.
     pub max_noise_m: f64,
+    /// The share of training windows observed clean instead (no noise, no
+    /// filter: what `eval` at 0 mm gives a model), so that a model may
+    /// learn to trust a clean window's last frames. Files written before
+    /// the field read as 0.
+    #[serde(default)]
+    pub clean_share: f64,
     /// Validation windows' noise, m.
     pub validation_noise_m: f64,
     /// The filter run on every noisy window (the runner's `[sensing] filter`).
@@ -37,12 +43,19 @@ impl NoiseAugmentation {
                 ));
             }
         }
+        if !(0.0..=1.0).contains(&self.clean_share) {
+            return Err(format!(
+                "noise augmentation: clean_share must be in [0, 1], got {}",
+                self.clean_share
+            ));
+        }
         Ok(())
     }
 
-    /// Step `step`'s batch of `refs` (run seed `seed`): a level and a noise
-    /// stream per window, both functions of `(seed, step, row)` only, so a
-    /// resumed run draws what an uninterrupted one would.
+    /// Step `step`'s batch of `refs` (run seed `seed`): a level (0 for the
+    /// clean share) and a noise stream per window, both functions of
+    /// `(seed, step, row)` only, so a resumed run draws what an
+    /// uninterrupted one would.
     pub fn training_batch(
         &self,
         sequences: &[Sequence],
@@ -54,7 +67,14 @@ impl NoiseAugmentation {
         let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(seed ^ 0x0a06_3e47, step as u64));
         let sensors: Vec<SensorModel> = refs
             .iter()
-            .map(|_| self.sensor(rng.random::<f64>() * self.max_noise_m))
+            .map(|_| {
+                // No extra draw without a clean share: older runs resume as
+                // they were.
+                if self.clean_share > 0.0 && rng.random::<f64>() < self.clean_share {
+                    return SensorModel::default();
+                }
+                self.sensor(rng.random::<f64>() * self.max_noise_m)
+            })
             .collect();
         let seeds: Vec<u64> = (0..refs.len())
             .map(|i| sample_seed(seed ^ 0x0a06_5eed, (step * refs.len() + i) as u64))
