@@ -199,7 +199,7 @@ pub struct BenchPredictArgs {
 /// `safehri bench train`.
 #[derive(Args)]
 pub struct BenchTrainArgs {
-    /// fmp or seq2seq.
+    /// fmp, seq2seq or mlp.
     #[arg(long, default_value = "fmp")]
     pub model: safehri::predict::fmp::config::ModelKind,
     /// Hidden units (the shipped size: 96).

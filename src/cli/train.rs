@@ -121,9 +121,9 @@ pub struct TrainArgs {
     /// flex (ndarray, cuda, wgpu with the cargo features of the same names).
     #[arg(long, default_value = "flex")]
     pub backend: safehri::predict::fmp::training::Backend,
-    /// The gradients' code: native (the FMP's hand-written backward pass, on
-    /// the CPU), burn (autodiff: every network and backend), or auto
-    /// (native where it applies).
+    /// The gradients' code: native (the FMP's and the MLP's hand-written
+    /// backward passes, on the CPU), burn (autodiff: every network and
+    /// backend), or auto (native where it applies).
     #[arg(long, default_value = "auto")]
     pub engine: safehri::predict::fmp::training::TrainEngine,
     /// Noise augmentation: observe each training window with Gaussian
