@@ -7,7 +7,9 @@
 # Usage: results/mlp/run_literature.sh [MINUTES]
 # MODEL (default models/mlp-local-j22) and TRAIN_FLAGS (extra `train`
 # options, e.g. "--predicted 25 --lr-final 1e-5") and STEPS run a
-# variant; its rows join the same table.
+# variant, EVAL_FLAGS extra `eval` options (a model that predicts 25
+# frames is scored with "--predicted 25": the windows are the same, their
+# starts do not depend on it); its rows join the same table.
 set -euo pipefail
 B=${SAFEHRI_BIN:-target/release/safehri}
 D=${SAFEHRI_DATA:-../shared/data/h36m}
@@ -20,7 +22,8 @@ if [ ! -f "$M/model.json" ]; then
     ${TRAIN_FLAGS:-} --out "$M" 2>&1 | tee "results/mlp/train-$N.log"
 fi
 $B calibrate --data "$D" --predictor "$M" --subjects S9 --reduction global | tee "results/mlp/calibrate-$N.log"
-j32=(--protocol mao256 --frame local --horizons-ms 80,160,320,400,560,1000 --subject S11 --joints 32 --samples 64)
+# shellcheck disable=SC2206 # EVAL_FLAGS is a list of options
+j32=(--protocol mao256 --frame local --horizons-ms 80,160,320,400,560,1000 --subject S11 --joints 32 --samples 64 ${EVAL_FLAGS:-})
 O=results/literature/j32
 $B eval --data "$D" --predictor "$M" "${j32[@]}" --json "$O/s11-$N.json" | tee "$O/s11-$N.log"
 $B eval --data "$D" --predictor "$M" --umd "${j32[@]}" --json "$O/s11-$N-umd.json" | tee "$O/s11-$N-umd.log"
