@@ -173,15 +173,7 @@ fn native_gradients(
     device: &Device,
 ) -> (GradientsParams, f64) {
     let native = NativeNet::from_net(net, norm, config);
-    let g = native.fmp_gradients(
-        TrainBatch {
-            rows: b.size,
-            observed: &b.observed,
-            future: &b.future,
-            masks,
-        },
-        beta_nll,
-    );
+    let g = native.fmp_gradients(train_batch(b, masks), beta_nll);
     let inner = device.clone().inner();
     let mut params = GradientsParams::new();
     let layers = [
@@ -192,17 +184,7 @@ fn native_gradients(
         &n.head,
     ];
     for (layer, grad) in layers.into_iter().zip(g.layers) {
-        let [d_in, d_out] = layer.weight.val().dims();
-        params.register(
-            layer.weight.id,
-            Tensor::<2>::from_data(TensorData::new(grad.w, [d_in, d_out]), &inner),
-        );
-        if let Some(bias) = &layer.bias {
-            params.register(
-                bias.id,
-                Tensor::<1>::from_data(TensorData::new(grad.b, [d_out]), &inner),
-            );
-        }
+        register_linear(&mut params, layer, grad, &inner);
     }
     (params, g.loss)
 }
@@ -221,51 +203,57 @@ fn native_mlp_gradients(
     device: &Device,
 ) -> (GradientsParams, f64) {
     let native = crate::predict::mlp::NativeMlp::from_export(&net.export(), norm, config);
-    let g = native.gradients(
-        TrainBatch {
-            rows: b.size,
-            observed: &b.observed,
-            future: &b.future,
-            masks,
-        },
-        beta_nll,
-    );
+    let g = native.gradients(train_batch(b, masks), beta_nll);
     let inner = device.clone().inner();
     let mut params = GradientsParams::new();
-    let mut layer = |l: &burn::nn::Linear, grad: &LayerGrad| {
-        let [d_in, d_out] = l.weight.val().dims();
-        params.register(
-            l.weight.id,
-            Tensor::<2>::from_data(TensorData::new(grad.w.clone(), [d_in, d_out]), &inner),
-        );
-        if let Some(bias) = &l.bias {
+    register_linear(&mut params, &n.fc_in, g.fc_in, &inner);
+    register_linear(&mut params, &n.fc_out, g.fc_out, &inner);
+    register_linear(&mut params, &n.fc_sigma, g.fc_sigma, &inner);
+    if let (Some(s), Some(gs)) = (&n.skip, g.skip) {
+        register_linear(&mut params, s, gs, &inner);
+    }
+    for (block, gb) in n.blocks.iter().zip(g.blocks) {
+        register_linear(&mut params, &block.temporal, gb.temporal, &inner);
+        for (param, grad) in [(&block.gamma, gb.gamma), (&block.beta, gb.beta)] {
+            let d = grad.len();
             params.register(
-                bias.id,
-                Tensor::<1>::from_data(TensorData::new(grad.b.clone(), [d_out]), &inner),
+                param.id,
+                Tensor::<1>::from_data(TensorData::new(grad, [d]), &inner),
             );
         }
-    };
-    layer(&n.fc_in, &g.fc_in);
-    layer(&n.fc_out, &g.fc_out);
-    layer(&n.fc_sigma, &g.fc_sigma);
-    if let (Some(s), Some(gs)) = (&n.skip, &g.skip) {
-        layer(s, gs);
-    }
-    for (block, gb) in n.blocks.iter().zip(&g.blocks) {
-        layer(&block.temporal, &gb.temporal);
-    }
-    for (block, gb) in n.blocks.iter().zip(&g.blocks) {
-        let d = gb.gamma.len();
-        params.register(
-            block.gamma.id,
-            Tensor::<1>::from_data(TensorData::new(gb.gamma.clone(), [d]), &inner),
-        );
-        params.register(
-            block.beta.id,
-            Tensor::<1>::from_data(TensorData::new(gb.beta.clone(), [d]), &inner),
-        );
     }
     (params, g.loss)
+}
+
+/// A batch as the native passes take it.
+fn train_batch<'a>(b: &'a Batch, masks: &'a McMasks) -> TrainBatch<'a> {
+    TrainBatch {
+        rows: b.size,
+        observed: &b.observed,
+        future: &b.future,
+        masks,
+    }
+}
+
+/// Registers a linear layer's weight and bias gradients for burn's
+/// optimiser.
+fn register_linear(
+    params: &mut GradientsParams,
+    layer: &burn::nn::Linear,
+    grad: LayerGrad,
+    inner: &burn::tensor::Device,
+) {
+    let [d_in, d_out] = layer.weight.val().dims();
+    params.register(
+        layer.weight.id,
+        Tensor::<2>::from_data(TensorData::new(grad.w, [d_in, d_out]), inner),
+    );
+    if let Some(bias) = &layer.bias {
+        params.register(
+            bias.id,
+            Tensor::<1>::from_data(TensorData::new(grad.b, [d_out]), inner),
+        );
+    }
 }
 
 /// The optimiser of a config.
