@@ -42,6 +42,22 @@ pub fn succeed(cmd: &mut std::process::Command) -> std::process::Output {
     out
 }
 
+/// Asserts a hand-written gradient `got` equals autodiff's `want` within
+/// 1e-3 of `want`'s largest entry, which must not be zero; `what` names it.
+pub fn assert_gradient_close(what: &str, got: &[f32], want: &[f32]) {
+    assert_eq!(got.len(), want.len(), "{what}: lengths");
+    let scale = want.iter().fold(0.0f32, |a, v| a.max(v.abs()));
+    assert!(scale > 0.0, "{what} has a zero gradient");
+    let worst = got
+        .iter()
+        .zip(want)
+        .fold(0.0f32, |a, (g, w)| a.max((g - w).abs()));
+    assert!(
+        worst <= 1e-3 * scale,
+        "{what}: largest difference {worst} against a largest gradient {scale}"
+    );
+}
+
 /// A JSON file written by a command.
 pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

@@ -399,44 +399,38 @@ fn fit_reach_prints_a_shield_table_a_scenario_reads() {
 fn train_predicted_sets_the_frames_a_model_is_trained_on() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("m");
-    let out = safehri()
-        .args([
-            "train",
-            "--synthetic",
-            "--model",
-            "mlp",
-            "--blocks",
-            "1",
-            "--predicted",
-            "25",
-            "--subjects",
-            "S1",
-            "--val-subject",
-            "S1",
-            "--actions",
-            "synth-walking",
-            "--batch",
-            "4",
-            "--steps",
-            "2",
-            "--stride",
-            "40",
-            "--val-every",
-            "2",
-            "--val-windows",
-            "4",
-            "--checkpoint-every",
-            "2",
-            "--out",
-        ])
-        .arg(&model)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let mut cmd = safehri();
+    cmd.args([
+        "train",
+        "--synthetic",
+        "--model",
+        "mlp",
+        "--blocks",
+        "1",
+        "--predicted",
+        "25",
+        "--subjects",
+        "S1",
+        "--val-subject",
+        "S1",
+        "--actions",
+        "synth-walking",
+        "--batch",
+        "4",
+        "--steps",
+        "2",
+        "--stride",
+        "40",
+        "--val-every",
+        "2",
+        "--val-windows",
+        "4",
+        "--checkpoint-every",
+        "2",
+        "--out",
+    ])
+    .arg(&model);
+    super::common::succeed(&mut cmd);
     let meta = super::common::read_json(&model.join("model.json"));
     assert_eq!(meta["net"]["predicted"], 25);
     assert_eq!(meta["net"]["observed"], 48);

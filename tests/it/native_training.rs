@@ -133,19 +133,10 @@ fn gradients_equal_burns(joints: JointSet, velocity: VelocityHead) {
                 .try_to_vec::<f32>()
                 .unwrap();
             for (what, got, want) in [("weight", &got.w, &want_w), ("bias", &got.b, &want_b)] {
-                assert_eq!(got.len(), want.len());
-                let scale = want.iter().fold(0.0f32, |a, v| a.max(v.abs()));
-                assert!(
-                    scale > 0.0,
-                    "{joints} joints, {velocity} head, β {beta}: {name}.{what} has a zero gradient"
-                );
-                let worst = got
-                    .iter()
-                    .zip(want)
-                    .fold(0.0f32, |a, (g, w)| a.max((g - w).abs()));
-                assert!(
-                    worst <= 1e-3 * scale,
-                    "{joints} joints, {velocity} head, β {beta}: {name}.{what}: largest difference {worst} against a largest gradient {scale}"
+                super::common::assert_gradient_close(
+                    &format!("{joints} joints, {velocity} head, β {beta}: {name}.{what}"),
+                    got,
+                    want,
                 );
             }
         }

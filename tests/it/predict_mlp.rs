@@ -659,16 +659,7 @@ fn the_mlps_native_gradients_equal_burns_autodiff() {
                     );
                     continue;
                 }
-                let scale = largest(&want);
-                assert!(scale > 0.0, "{what}: {name} has a zero gradient");
-                let worst = got
-                    .iter()
-                    .zip(&want)
-                    .fold(0.0f32, |a, (g, w)| a.max((g - w).abs()));
-                assert!(
-                    worst <= 1e-3 * scale,
-                    "{what}: {name}: largest difference {worst} against a largest gradient {scale}"
-                );
+                super::common::assert_gradient_close(&format!("{what}: {name}"), &got, &want);
             }
         }
     }
