@@ -412,14 +412,21 @@ fn print_trained(
         );
     }
     let (windows, regions) = &t.regions;
+    if let Some(n) = &t.conformal_note {
+        println!("conformal regions: {n}");
+    }
     println!(
         "regions of the OMS sample on the {windows} windows the UMD accepts (every joint inside; per predicted frame):"
     );
     for r in regions {
         let at = |ms: usize| r.per_frame.get(ms / 40 - 1).map_or(f64::NAN, |c| 100.0 * c);
+        let region = match r.calibrated_noise_m {
+            Some(n) => format!("{} at {} mm", r.region, 1000.0 * n),
+            None => r.region.clone(),
+        };
         println!(
             "  {:<22} target {:>6}: {:.1}-{:.1}% over frames (80/400/1000/2000 ms {:.1}/{:.1}/{:.1}/{:.1}%); T* {:.0} ms, conservative in {:.1}%",
-            r.region,
+            region,
             r.target
                 .map_or("-".into(), |t| format!("{:.1}%", 100.0 * t)),
             100.0 * r.min,

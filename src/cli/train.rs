@@ -186,6 +186,12 @@ pub struct CalibrateArgs {
     /// The sensor the windows are observed through.
     #[command(flatten)]
     pub sensor: SensorArgs,
+    /// Also fit the conformal factors on the same windows read with each
+    /// of these sensor noises, m (comma-separated; the same filter, the
+    /// threshold and σ factor of --noise-m): the runner and `experiment
+    /// uncertainty` take the factors of their own noise.
+    #[arg(long, value_delimiter = ',')]
+    pub conformal_noise_m: Vec<f64>,
 }
 
 /// `safehri train`.
@@ -332,7 +338,15 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
         quantile: args.quantile,
         sensor: args.sensor.model()?,
         root_relative: args.reduction == "root-relative",
+        conformal_noises_m: args.conformal_noise_m.clone(),
     };
+    if let Some(n) = cfg
+        .conformal_noises_m
+        .iter()
+        .find(|n| !(n.is_finite() && **n >= 0.0))
+    {
+        bail!("--conformal-noise-m {n} is not a finite noise of 0 m or more");
+    }
     let calibration = run_calibrate(source.as_ref(), &predictor, &cfg)?;
     let cal = calibration.umd;
     println!(
@@ -366,36 +380,58 @@ pub fn calibrate(args: CalibrateArgs) -> Result<()> {
         println!("no conformal factors: {why}");
     }
     if let Ok(c) = &calibration.conformal {
-        let at = |alpha: f64, ms: usize| {
-            c.factors_at(alpha)
-                .and_then(|f| f.get(ms / 40 - 1))
-                .map_or("-".to_string(), |q| format!("{q:.2}"))
-        };
-        println!(
-            "conformal factors on the OMS sample's sigma at alpha {:?} ({} accepted windows, {} rejected by the UMD left out), alpha 0.05 at 80/400/1000/2000 ms: {} / {} / {} / {}",
-            c.alphas,
-            c.windows,
-            c.rejected,
-            at(0.05, 80),
-            at(0.05, 400),
-            at(0.05, 1000),
-            at(0.05, 2000)
-        );
+        print_conformal(c);
+    }
+    let mut by_noise = Vec::with_capacity(calibration.conformal_by_noise.len());
+    for (noise, c) in cfg
+        .conformal_noises_m
+        .iter()
+        .zip(calibration.conformal_by_noise)
+    {
+        let c = c.map_err(|why| {
+            anyhow::anyhow!(
+                "no conformal factors at --conformal-noise-m {noise}: {why}; nothing written"
+            )
+        })?;
+        print_conformal(&c);
+        by_noise.push(c);
     }
     let written = if safehri::predict::onnx::is_onnx(&args.predictor) {
         let mut meta = meta;
         meta.umd = Some(cal);
         meta.sigma_calibration = calibration.sigma;
         meta.conformal = calibration.conformal.ok();
+        meta.conformal_by_noise = by_noise;
         safehri::predict::onnx::write_calibration(&args.predictor, &meta)?
     } else {
         let mut meta = model_file::read_meta(&args.predictor)?;
         meta.umd = Some(cal);
         meta.sigma_calibration = calibration.sigma;
         meta.conformal = calibration.conformal.ok();
+        meta.conformal_by_noise = by_noise;
         model_file::write_meta(&args.predictor, &meta)?;
         args.predictor.join(model_file::META_FILE)
     };
     println!("written to {}", written.display());
     Ok(())
+}
+
+/// Prints a conformal calibration's levels and its α = 0.05 factors.
+fn print_conformal(c: &safehri::predict::conformal::ConformalCalibration) {
+    let at = |alpha: f64, ms: usize| {
+        c.factors_at(alpha)
+            .and_then(|f| f.get(ms / 40 - 1))
+            .map_or("-".to_string(), |q| format!("{q:.2}"))
+    };
+    println!(
+        "conformal factors on the OMS sample's sigma at noise {} m, alpha {:?} ({} accepted windows, {} rejected by the UMD left out), alpha 0.05 at 80/400/1000/2000 ms: {} / {} / {} / {}",
+        c.sensor.noise_m,
+        c.alphas,
+        c.windows,
+        c.rejected,
+        at(0.05, 80),
+        at(0.05, 400),
+        at(0.05, 1000),
+        at(0.05, 2000)
+    );
 }

@@ -9,6 +9,7 @@ use super::stats::{MeanInterval, mean_interval};
 
 use crate::motion::protocol::Protocol;
 use crate::motion::{ACTIONS, FrameConvention, JointSet, MotionSource};
+use crate::predict::conformal;
 use crate::predict::eval::EvalError;
 use crate::predict::fmp::LearnedPredictor;
 use crate::predict::input::SensorModel;
@@ -50,6 +51,10 @@ pub struct TrainedActions {
     /// coverage per predicted frame of the conformal regions of every
     /// calibrated level and of λσ, with T* from each region's radii.
     pub regions: (usize, Vec<RegionCoverage>),
+    /// Which conformal calibration the regions come from: the one at the
+    /// experiment's sensor noise, else the least noisy above it (said
+    /// here), else none (the reason; only λσ is then given).
+    pub conformal_note: Option<String>,
 }
 
 /// The UMD against held-out sequences.
@@ -84,6 +89,9 @@ impl Uncertainty {
             "regions": { "windows": self.trained.regions.0, "coverage": self.trained.regions.1 },
         "oms": self.trained.oms,
         });
+        if let Some(n) = &self.trained.conformal_note {
+            v["conformal_note"] = json!(n);
+        }
         if let Some(r) = self.trained.rejection_rate {
             v["rejection_rate_trained"] = json!(r);
         }
@@ -204,9 +212,23 @@ pub fn trained_actions(
     let rejection_rate = threshold(predictor)
         .map(|t| table(&records, &[400, 1000, 2000], Scored::Mean, Some(t)).rejection_rate);
     let oms = oms_comparison(&records, &[80, 160, 320, 400, 1000, 2000]);
+    let (conformal, conformal_note) = match conformal::pick(
+        &meta.conformal_calibrations(),
+        options.sensor.noise_m,
+    ) {
+        Ok(p) if p.exact => (Some(p.calibration), None),
+        Ok(p) => (
+            Some(p.calibration),
+            Some(format!(
+                "no conformal calibration at {} m of noise; the regions are those calibrated at {} m",
+                options.sensor.noise_m, p.calibration.sensor.noise_m
+            )),
+        ),
+        Err(e) => (None, Some(e)),
+    };
     let regions = region_coverage(
         &records,
-        meta.conformal.as_ref(),
+        conformal,
         meta.oms.lambda,
         meta.oms.e_max,
         threshold(predictor),
@@ -215,6 +237,7 @@ pub fn trained_actions(
     Ok(TrainedActions {
         oms,
         regions,
+        conformal_note,
         config,
         records,
         skipped,

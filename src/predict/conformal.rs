@@ -112,6 +112,57 @@ impl ConformalCalibration {
     }
 }
 
+/// The calibration [`pick`] chose for a sensor noise, and whether it was
+/// calibrated at exactly that noise.
+#[derive(Clone, Copy, Debug)]
+pub struct Picked<'a> {
+    /// The calibration.
+    pub calibration: &'a ConformalCalibration,
+    /// False when it was calibrated at a larger noise (no calibration at
+    /// the asked one).
+    pub exact: bool,
+}
+
+/// The calibration of `calibrations` for people read with `noise_m` of
+/// sensor noise: the one calibrated at that noise (within 1e-9 m), else the
+/// least noisy one above it (its reads are worse than the asked ones, so
+/// its first frames' regions are wider). Errors, naming the calibrated
+/// noises, when every one is below `noise_m`: a region calibrated on
+/// cleaner reads than the planner gets undercovers (measured: 78% at 20 mm
+/// on factors of 5 mm reads, docs/prediction.md).
+pub fn pick<'a>(
+    calibrations: &[&'a ConformalCalibration],
+    noise_m: f64,
+) -> Result<Picked<'a>, String> {
+    if let Some(c) = calibrations
+        .iter()
+        .find(|c| (c.sensor.noise_m - noise_m).abs() <= 1e-9)
+    {
+        return Ok(Picked {
+            calibration: c,
+            exact: true,
+        });
+    }
+    calibrations
+        .iter()
+        .filter(|c| c.sensor.noise_m > noise_m)
+        .min_by(|a, b| a.sensor.noise_m.total_cmp(&b.sensor.noise_m))
+        .map(|c| Picked {
+            calibration: c,
+            exact: false,
+        })
+        .ok_or_else(|| {
+            let noises: Vec<String> = calibrations
+                .iter()
+                .map(|c| format!("{} m", c.sensor.noise_m))
+                .collect();
+            format!(
+                "no conformal calibration at a sensor noise of {noise_m} m or more (calibrated at: {}); run `safehri calibrate --conformal-noise-m {noise_m}` on the model",
+                if noises.is_empty() { "none".to_string() } else { noises.join(", ") }
+            )
+        })
+}
+
 /// The fewest windows for which level `alpha` has a finite quantile.
 pub fn min_windows(alpha: f64) -> usize {
     ((1.0 - alpha) / alpha).ceil() as usize
@@ -243,6 +294,32 @@ mod tests {
         let r = mean_radii(&sigma, 17, &[2.0]);
         assert!((r[0] - 2.0 * (16.0 * 0.1 + 0.2) / 17.0).abs() < 1e-12);
         assert_eq!(trustworthy_length(&[0.1, 0.15, 0.3, 0.1], 0.2), 2);
+    }
+
+    #[test]
+    fn the_pick_is_the_asked_noise_else_the_least_noisy_above_it() {
+        let at = |noise_m: f64| {
+            let scores: Vec<Vec<f64>> = (0..40).map(|i| vec![i as f64 + noise_m]).collect();
+            let sensor = SensorModel {
+                noise_m,
+                ..SensorModel::default()
+            };
+            ConformalCalibration::fit(&scores, 0, vec![], sensor).unwrap()
+        };
+        let (c5, c10, c20) = (at(0.005), at(0.01), at(0.02));
+        let all = [&c5, &c20, &c10];
+        let p = pick(&all, 0.01).unwrap();
+        assert!(p.exact && p.calibration.sensor.noise_m == 0.01);
+        let p = pick(&all, 0.0).unwrap();
+        assert!(!p.exact && p.calibration.sensor.noise_m == 0.005);
+        let p = pick(&all, 0.012).unwrap();
+        assert!(!p.exact && p.calibration.sensor.noise_m == 0.02);
+        let e = pick(&all, 0.03).unwrap_err();
+        assert!(
+            e.contains("0.03 m or more") && e.contains("0.005 m, 0.02 m, 0.01 m"),
+            "{e}"
+        );
+        assert!(pick(&[], 0.0).unwrap_err().contains("calibrated at: none"));
     }
 
     #[test]

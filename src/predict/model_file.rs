@@ -135,10 +135,26 @@ pub struct ModelMeta {
     /// calibration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conformal: Option<crate::predict::conformal::ConformalCalibration>,
+    /// Conformal factors fitted on the same windows read through other
+    /// sensor noises (`safehri calibrate --conformal-noise-m`), each with
+    /// its sensor; absent in older files.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub conformal_by_noise: Vec<crate::predict::conformal::ConformalCalibration>,
     /// Training provenance.
     pub training: TrainingInfo,
     /// Validation of the kept weights.
     pub validation: Option<ValidationInfo>,
+}
+
+impl ModelMeta {
+    /// Every conformal calibration of the model: the one of its UMD's
+    /// sensor, then those of other noises.
+    pub fn conformal_calibrations(&self) -> Vec<&crate::predict::conformal::ConformalCalibration> {
+        self.conformal
+            .iter()
+            .chain(&self.conformal_by_noise)
+            .collect()
+    }
 }
 
 /// Errors of reading or writing a model folder; each names the file.

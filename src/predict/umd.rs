@@ -265,6 +265,10 @@ pub struct CalibrateConfig {
     /// Reduce D root-relatively ([`UmdReduction::RootRelative`]) rather
     /// than globally.
     pub root_relative: bool,
+    /// Further sensor noises, m: the conformal factors are also fitted on
+    /// the same windows read with each (same filter), under the threshold
+    /// and σ factor fitted through `sensor` (the runner's).
+    pub conformal_noises_m: Vec<f64>,
 }
 
 /// Computes D(x_p) over training windows and its quantile: the UMD
@@ -318,45 +322,45 @@ pub fn calibrate(
     // Per window: (pose, root) variance, the σ-fit terms and the conformal
     // scores of the OMS sample (on the network's own σ).
     type WindowParts = ((f64, f64), Vec<[f32; 3]>, Option<Vec<f64>>);
-    let per_window: Vec<WindowParts> = refs
-        .par_iter()
-        .enumerate()
-        .map(|(i, r)| {
-            let data = &seqs[r.sequence].data;
-            let joints = joint_set.len();
-            let c = 3 * joints;
-            let frames = |range: std::ops::Range<usize>| -> Motion {
-                let positions = data[range.start * c..range.end * c]
-                    .chunks(3)
-                    .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
-                    .collect();
-                Motion::new(joints, positions)
-            };
-            let seed = super::fmp::masks::sample_seed(cfg.seed, i as u64);
-            let observed = cfg
-                .sensor
-                .observe(&frames(r.start..r.start + cfg.observed), seed);
-            let truth = frames(r.start + cfg.observed..r.start + cfg.observed + cfg.predicted);
-            let req = super::PredictRequest {
-                frames: cfg.predicted,
-                samples: cfg.samples,
-                seed,
-            };
-            predictor.predict(&observed, &req).map(|p| {
-                let parts = if cfg.root_relative {
-                    pose_and_root_variance(&p.samples)
-                } else {
-                    (prediction_variance(&p), 0.0)
+    let pass = |sensor: &SensorModel| -> Result<Vec<WindowParts>, _> {
+        refs.par_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let data = &seqs[r.sequence].data;
+                let joints = joint_set.len();
+                let c = 3 * joints;
+                let frames = |range: std::ops::Range<usize>| -> Motion {
+                    let positions = data[range.start * c..range.end * c]
+                        .chunks(3)
+                        .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+                        .collect();
+                    Motion::new(joints, positions)
                 };
-                let scores =
-                    super::oms::select(&p, &super::oms::OmsConfig::default()).and_then(|pick| {
-                        let sigma = &p.sigma.as_ref()?[pick.index];
-                        Some(frame_scores(&p.samples[pick.index], sigma, &truth))
-                    });
-                (parts, coordinate_terms(&p, &truth), scores)
+                let seed = super::fmp::masks::sample_seed(cfg.seed, i as u64);
+                let observed = sensor.observe(&frames(r.start..r.start + cfg.observed), seed);
+                let truth = frames(r.start + cfg.observed..r.start + cfg.observed + cfg.predicted);
+                let req = super::PredictRequest {
+                    frames: cfg.predicted,
+                    samples: cfg.samples,
+                    seed,
+                };
+                predictor.predict(&observed, &req).map(|p| {
+                    let parts = if cfg.root_relative {
+                        pose_and_root_variance(&p.samples)
+                    } else {
+                        (prediction_variance(&p), 0.0)
+                    };
+                    let scores = super::oms::select(&p, &super::oms::OmsConfig::default())
+                        .and_then(|pick| {
+                            let sigma = &p.sigma.as_ref()?[pick.index];
+                            Some(frame_scores(&p.samples[pick.index], sigma, &truth))
+                        });
+                    (parts, coordinate_terms(&p, &truth), scores)
+                })
             })
-        })
-        .collect::<Result<_, _>>()?;
+            .collect::<Result<_, _>>()
+    };
+    let per_window = pass(&cfg.sensor)?;
     let mut parts: Vec<(f64, f64)> = Vec::with_capacity(per_window.len());
     let mut scores: Vec<Option<Vec<f64>>> = Vec::with_capacity(per_window.len());
     let mut terms: Vec<[f32; 3]> = Vec::new();
@@ -400,21 +404,35 @@ pub fn calibrate(
     });
     // The planner uses a forecast only where the UMD accepts it, and its σ
     // after the factor: the scores of the accepted windows, in those units.
-    let conformal = match &sigma {
+    let fit_accepted = |scores: &[Option<Vec<f64>>], d: &[f64], sensor: SensorModel| match &sigma {
         Some(sc) if scores.iter().all(Option::is_some) => {
             let accepted: Vec<Vec<f64>> = scores
                 .iter()
-                .zip(&d)
+                .zip(d)
                 .filter(|(_, d)| **d < threshold)
                 .map(|(s, _)| s.iter().flatten().map(|x| x / sc.scale).collect())
                 .collect();
             let rejected = d.len() - accepted.len();
-            ConformalCalibration::fit(&accepted, rejected, cfg.subjects.clone(), cfg.sensor)
+            ConformalCalibration::fit(&accepted, rejected, cfg.subjects.clone(), sensor)
         }
-        _ => Err("the model gives no σ".into()),
+        _ => Err("the model gives no σ".to_string()),
     };
+    let conformal = fit_accepted(&scores, &d, cfg.sensor);
+    let mut conformal_by_noise = Vec::with_capacity(cfg.conformal_noises_m.len());
+    for &noise_m in &cfg.conformal_noises_m {
+        let sensor = SensorModel {
+            noise_m,
+            ..cfg.sensor
+        };
+        let (d, scores): (Vec<f64>, Vec<_>) = pass(&sensor)?
+            .into_iter()
+            .map(|(p, _, s)| (score.combine(p), s))
+            .unzip();
+        conformal_by_noise.push(fit_accepted(&scores, &d, sensor));
+    }
     Ok(Calibration {
         conformal,
+        conformal_by_noise,
         umd: UmdCalibration {
             threshold,
             quantile: cfg.quantile,
@@ -455,6 +473,9 @@ pub struct Calibration {
     /// The conformal factors on the OMS sample's σ, or why there are none
     /// (no σ, too few windows).
     pub conformal: Result<ConformalCalibration, String>,
+    /// The conformal factors of each of [`CalibrateConfig::conformal_noises_m`],
+    /// in order, or why there are none.
+    pub conformal_by_noise: Vec<Result<ConformalCalibration, String>>,
 }
 
 #[cfg(test)]

@@ -477,6 +477,9 @@ pub struct RegionCoverage {
     pub t_star_conservative: f64,
     /// Mean T* from these radii, ms.
     pub t_star_mean_ms: f64,
+    /// The sensor noise (m) the conformal factors were calibrated at;
+    /// `None` for λσ.
+    pub calibrated_noise_m: Option<f64>,
 }
 
 /// The conformal regions' coverage (every level of `cal`) beside λσ's, per
@@ -499,7 +502,10 @@ pub fn region_coverage(
         .filter_map(|r| Some((r.oms_scores.as_deref()?, r.oms_sigma.as_deref()?, r.t_real?)))
         .collect();
     let frames = rs.first().map_or(0, |r| r.0.len());
-    let region = |name: String, target: Option<f64>, factor: &dyn Fn(usize) -> f64| {
+    let region = |name: String,
+                  target: Option<f64>,
+                  calibrated_noise_m: Option<f64>,
+                  factor: &dyn Fn(usize) -> f64| {
         let per_frame: Vec<f64> = (0..frames)
             .map(|h| {
                 rs.iter().filter(|r| r.0[h] <= factor(h)).count() as f64 / rs.len().max(1) as f64
@@ -521,6 +527,7 @@ pub fn region_coverage(
             per_frame,
             t_star_conservative: conservative as f64 / rs.len().max(1) as f64,
             t_star_mean_ms: t_stars.iter().sum::<usize>() as f64 * step_ms / rs.len().max(1) as f64,
+            calibrated_noise_m,
         }
     };
     let mut out = Vec::new();
@@ -529,13 +536,17 @@ pub fn region_coverage(
             out.push(region(
                 format!("conformal alpha = {a}"),
                 Some(1.0 - a),
+                Some(cal.sensor.noise_m),
                 &|h| f.get(h).copied().unwrap_or(f64::INFINITY),
             ));
         }
     }
-    out.push(region(format!("gaussian lambda = {lambda}"), None, &|_| {
-        lambda
-    }));
+    out.push(region(
+        format!("gaussian lambda = {lambda}"),
+        None,
+        None,
+        &|_| lambda,
+    ));
     (rs.len(), out)
 }
 

@@ -11,6 +11,7 @@ use super::runner::RunContext;
 use super::spec::{Inflation, ScenarioSpec, UmdFallback};
 use crate::motion::FPS;
 use crate::plan::{Fallback, PlannerConfig};
+use crate::predict::conformal;
 use crate::predict::input::SensorModel;
 use crate::predict::oms::OmsConfig;
 use crate::predict::{Predictor, Selector};
@@ -115,7 +116,7 @@ pub(super) fn forecaster(
                     e_max: spec.predictor.e_max_m,
                     ..OmsConfig::default()
                 },
-                conformal: conformal_factors(spec, m.meta()).map_err(model_error)?,
+                conformal: conformal_factors(spec, m.meta(), &mut warnings).map_err(model_error)?,
             })
         }
         _ => None,
@@ -134,22 +135,42 @@ pub(super) fn forecaster(
 
 /// The conformal factors of a `conformal` scenario, indexed from now (the
 /// calibration's from the observation, `sensing.latency_s` later), for
-/// `planner.waypoints` frames; `None` for `gaussian`. Refuses a model
-/// without a conformal calibration, or one too short for the horizon.
+/// `planner.waypoints` frames; `None` for `gaussian`. The calibration is the
+/// one fitted at the scenario's `sensing.position_noise_m` (else the least
+/// noisy one above it, with a warning, see [`conformal::pick`]). Refuses a
+/// model without a conformal calibration at that noise or above, or one too
+/// short for the horizon.
 fn conformal_factors(
     spec: &ScenarioSpec,
     meta: &crate::predict::model_file::ModelMeta,
+    warnings: &mut Vec<String>,
 ) -> Result<Option<Arc<[f64]>>, String> {
     if spec.predictor.inflation != Inflation::Conformal {
         return Ok(None);
     }
     let model = spec.predictor.model_path();
-    let cal = meta.conformal.as_ref().ok_or_else(|| {
-        format!(
+    let calibrations = meta.conformal_calibrations();
+    if calibrations.is_empty() {
+        return Err(format!(
             "{}: predictor.inflation = \"conformal\" but the model has no conformal calibration; run `safehri calibrate` on it (on subjects it was not trained on)",
+            model.display()
+        ));
+    }
+    let noise_m = spec.sensing.position_noise_m;
+    let picked = conformal::pick(&calibrations, noise_m).map_err(|e| {
+        format!(
+            "{}: sensing.position_noise_m = {noise_m}: {e}",
             model.display()
         )
     })?;
+    let cal = picked.calibration;
+    if !picked.exact {
+        warnings.push(format!(
+            "sensing.position_noise_m = {noise_m} but the conformal factors of {} were calibrated at {} m (the least noisy calibration above it: its regions are wider than needed); run `safehri calibrate --conformal-noise-m {noise_m}` for exact ones",
+            model.display(),
+            cal.sensor.noise_m
+        ));
+    }
     let factors = cal.factors_at(spec.predictor.alpha).ok_or_else(|| {
         format!(
             "{}: no conformal factors at predictor.alpha = {} (calibrated: {:?})",

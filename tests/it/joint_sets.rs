@@ -141,6 +141,7 @@ fn calibrating_a_22_joint_model_root_relatively_is_refused() {
         quantile: 0.95,
         sensor: Default::default(),
         root_relative: true,
+        conformal_noises_m: vec![],
     };
     let e = safehri::predict::umd::calibrate(&SyntheticSet, &p, &cfg)
         .unwrap_err()

@@ -713,6 +713,33 @@ fn conformal_inflation_needs_a_conformal_calibration_and_runs_with_one() {
         conformal.t_star_mean_s,
         gaussian.t_star_mean_s
     );
+    // The factors are those of the scenario's noise: mlp-default has them
+    // at 0, 5, 10 and 20 mm; between two, the noisier one, with a warning.
+    spec.predictor.inflation = Inflation::Conformal;
+    assert!(
+        !conformal.warnings.iter().any(|w| w.contains("conformal")),
+        "{:?}",
+        conformal.warnings
+    );
+    spec.sensing.position_noise_m = 0.015;
+    let between = episode(&spec, Condition::BnnOms, 1, &EpisodeOptions::default());
+    assert!(
+        between
+            .warnings
+            .iter()
+            .any(|w| w.contains("conformal factors") && w.contains("calibrated at 0.02 m")),
+        "{:?}",
+        between.warnings
+    );
+    // Wider noise than any calibration is refused, naming what there is.
+    spec.sensing.position_noise_m = 0.05;
+    let err = setup_error(&spec, Condition::BnnOms).to_string();
+    assert!(
+        err.contains("position_noise_m = 0.05")
+            && err.contains("0.02 m")
+            && err.contains("--conformal-noise-m"),
+        "{err}"
+    );
 }
 
 #[test]

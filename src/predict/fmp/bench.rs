@@ -84,6 +84,7 @@ pub fn random_predictor(
         oms: OmsConfig::default(),
         sigma_calibration: None,
         conformal: None,
+        conformal_by_noise: Vec::new(),
         training: Default::default(),
         validation: None,
     };

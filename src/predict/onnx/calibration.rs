@@ -39,6 +39,9 @@ pub struct OnnxCalibration {
     /// The conformal factors.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conformal: Option<crate::predict::conformal::ConformalCalibration>,
+    /// The conformal factors of other sensor noises.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub conformal_by_noise: Vec<crate::predict::conformal::ConformalCalibration>,
 }
 
 /// Reads the calibration file of an ONNX model when there is one; refuses
@@ -98,6 +101,7 @@ pub fn write_calibration(onnx: &Path, meta: &ModelMeta) -> Result<PathBuf, Model
         oms: meta.oms,
         sigma_calibration: meta.sigma_calibration.clone(),
         conformal: meta.conformal.clone(),
+        conformal_by_noise: meta.conformal_by_noise.clone(),
     };
     crate::io::write_json(&path, &cal).map_err(|source| ModelFileError::Io {
         path: path.clone(),

@@ -387,6 +387,9 @@ impl OnnxNet {
                 .as_ref()
                 .map_or_else(OmsConfig::default, |c| c.oms),
             conformal: calibration.as_ref().and_then(|c| c.conformal.clone()),
+            conformal_by_noise: calibration
+                .as_ref()
+                .map_or_else(Vec::new, |c| c.conformal_by_noise.clone()),
             sigma_calibration: calibration.and_then(|c| c.sigma_calibration),
             training: TrainingInfo {
                 subjects: c.train_subjects.clone(),

@@ -39,6 +39,7 @@ pub(super) fn initial_meta(
         oms: OmsConfig::default(),
         sigma_calibration: None,
         conformal: None,
+        conformal_by_noise: Vec::new(),
         training: TrainingInfo {
             subjects: config.subjects.clone(),
             actions: config.actions.clone(),
