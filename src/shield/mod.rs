@@ -63,7 +63,7 @@ pub use error::ShieldError;
 use fixed::FixedGeometry;
 use premise::PremiseWatch;
 use reach::{HumanReach, ReachBounds, SpeedBounds};
-use settling::SettleModel;
+use settling::{CatchUp, ServoCatchUp, SettleModel};
 pub use settling::{PANDA_SETTLE_GAIN, PANDA_SETTLE_S, SETTLE_FLOOR_M_S, panda_settling};
 pub use stats::ShieldStats;
 
@@ -108,6 +108,10 @@ pub struct ShieldConfig {
     pub tracking_margin_m: f64,
     /// How fast and how long the arm may move after a commanded stop.
     pub settling: SettleModel,
+    /// How the motors close the distance to their last target once the
+    /// command stops ([`crate::sim::WorldConfig::servo_poles`]): added to
+    /// the settling bound in proportion to the arm's distance from it.
+    pub catch_up: ServoCatchUp,
     /// What a contact is certified to be.
     pub rule: ShieldRule,
 }
@@ -128,6 +132,7 @@ impl Default for ShieldConfig {
             braking_rad_s2: 8.0,
             tracking_margin_m: 0.03,
             settling: panda_settling(),
+            catch_up: ServoCatchUp::from_poles(crate::sim::WorldConfig::default().servo_poles()),
             rule: ShieldRule::Pfl,
         }
     }
@@ -155,6 +160,23 @@ struct Failsafe {
     braked_from: f64,
     /// The settling staircase of the path (where its braking starts).
     settling: SettleModel,
+    /// The motors' catch-up it was verified with.
+    catch_up: CatchUp,
+}
+
+/// The arm's proxies over one span of a checked path: where they are at
+/// its start, and how fast and how far each may move in it.
+struct SpanProxies<'a> {
+    at_start: &'a [MovingProxy],
+    /// (speed bound m/s, travel m) per proxy.
+    motion: &'a [(f64, f64)],
+}
+
+impl SpanProxies<'_> {
+    /// Proxy `p`'s radius grown by its travel in the span and `margin`.
+    fn swept_radius(&self, p: usize, margin: f64) -> f64 {
+        self.at_start[p].radius + self.motion[p].1 + margin
+    }
 }
 
 /// A verified command's failsafe: its braking, the speed its settling
@@ -164,6 +186,7 @@ struct Verified {
     braking: Braking,
     braked_from: f64,
     settling: SettleModel,
+    catch_up: CatchUp,
     path: Vec<Vec<f64>>,
 }
 
@@ -176,7 +199,12 @@ pub struct Shield {
     fixed: FixedGeometry,
     decel: f64,
     settling: SettleModel,
+    catch_up: ServoCatchUp,
     tracking_margin: f64,
+    /// The tracking error measured at this tick, m: with the distance to
+    /// the command's position, the lag the settling bound's catch-up term
+    /// starts from.
+    lag_m: f64,
     period: f64,
     /// Certified transient contact speed per human segment, m/s.
     transient: [f64; 15],
@@ -253,7 +281,9 @@ impl Shield {
             fixed,
             decel: config.braking_rad_s2,
             settling: config.settling.clone(),
+            catch_up: config.catch_up,
             tracking_margin: config.tracking_margin_m,
+            lag_m: 0.0,
             period: 1.0 / control_hz as f64,
             transient: limit(false),
             clamping: limit(true),
@@ -434,6 +464,7 @@ impl Shield {
                     braking,
                     braked_from,
                     settling,
+                    catch_up,
                     path,
                 }) = self.verify(t0, (q, qd), &cmd, moving, people)
                 {
@@ -443,6 +474,7 @@ impl Shield {
                         scale: f,
                         braked_from,
                         settling,
+                        catch_up,
                     });
                     self.last_path = path;
                     self.taken_over = false;
@@ -468,6 +500,7 @@ impl Shield {
             scale: 0.0,
             braked_from: 0.0,
             settling: self.settling.along(q, q),
+            catch_up: CatchUp::NONE,
         });
         let b = &failsafe.braking;
         if t0 < b.still_time() {
@@ -492,17 +525,9 @@ impl Shield {
     /// a settling arm's speed with what the check assumed.
     fn measure_tracking(&mut self, t0: f64, q: &[f64], qd: &[f64]) {
         if let Some(expected) = &self.expected {
-            let now = self.arm.kinematics.proxy_capsules(q, &self.arm.proxies);
-            let want = self
-                .arm
-                .kinematics
-                .proxy_capsules(expected, &self.arm.proxies);
-            let err = now
-                .iter()
-                .zip(&want)
-                .map(|(a, b)| (a.0 - b.0).norm().max((a.1 - b.1).norm()))
-                .fold(0.0, f64::max);
+            let err = self.proxy_distance(q, expected);
             self.stats.max_tracking_error_m = self.stats.max_tracking_error_m.max(err);
+            self.lag_m = err;
             if err > self.tracking_margin {
                 self.stats.tracking_excess_ticks += 1;
             }
@@ -512,7 +537,7 @@ impl Shield {
             if t0 >= b.stop_time() {
                 let limit = f
                     .settling
-                    .speed_at(t0 - b.stop_time(), f.braked_from)
+                    .speed_at(t0 - b.stop_time(), f.braked_from, f.catch_up)
                     .max(STILL_SPEED);
                 let fastest = self
                     .arm
@@ -525,6 +550,17 @@ impl Shield {
                 }
             }
         }
+    }
+
+    /// The largest distance between the arm's proxy end points at `a` and
+    /// at `b`, m.
+    fn proxy_distance(&self, a: &[f64], b: &[f64]) -> f64 {
+        let at_a = self.arm.kinematics.proxy_capsules(a, &self.arm.proxies);
+        let at_b = self.arm.kinematics.proxy_capsules(b, &self.arm.proxies);
+        at_a.iter()
+            .zip(&at_b)
+            .map(|(a, b)| (a.0 - b.0).norm().max((a.1 - b.1).norm()))
+            .fold(0.0, f64::max)
     }
 
     /// The failsafe of `candidate`, the speed its settling bound starts from
@@ -569,6 +605,21 @@ impl Shield {
             .iter()
             .chain(&first)
             .fold(0.0f64, |m, p| m.max(p.speed));
+        // An arm away from its servo target moves on towards it after the
+        // stop: the larger of the lag behind the certified path and how far
+        // the arm's surface is from this command's position (after a
+        // failsafe the plan's position may be millimetres from where the
+        // braking left the arm), bounded from the joint errors.
+        let gap: Vec<f64> = candidate.q.iter().zip(q).map(|(c, m)| c - m).collect();
+        let surface_gap = self
+            .arm
+            .moving_proxies(q, &[&gap])
+            .iter()
+            .fold(0.0f64, |m, p| m.max(p.speed));
+        let catch_up = CatchUp {
+            servo: self.catch_up,
+            lag_m: self.lag_m.max(surface_gap),
+        };
         let mut next = Some((t0 + dt, first));
         // The settling window being checked once the braking is over, and
         // how far a settling point may have gone by its end.
@@ -576,23 +627,34 @@ impl Shield {
         let mut settle_travel = 0.0;
         while let Some((t_next, state_next)) = next.take() {
             let span = (t_next - prev.0).max(1e-9);
-            let settle_speed = window.map(|k| model.speed(k, braked_from));
+            let settle_speed = window.map(|k| model.speed(k, braked_from, catch_up));
             if let Some(v) = settle_speed {
                 settle_travel += v * span;
             }
-            for (p, (a, b)) in prev.1.iter().zip(&state_next).enumerate() {
-                let (speed, travel) = match (settle_speed, self.movable[p]) {
+            // How fast and how far each proxy may move in the span.
+            let motion: Vec<(f64, f64)> = prev
+                .1
+                .iter()
+                .zip(&state_next)
+                .enumerate()
+                .map(|(p, (a, b))| match (settle_speed, self.movable[p]) {
                     (Some(v), true) => (v, settle_travel),
                     (Some(_), false) => (0.0, 0.0),
                     (None, _) => {
                         let v = a.speed.max(b.speed);
                         (v, v * span)
                     }
-                };
+                })
+                .collect();
+            let span_proxies = SpanProxies {
+                at_start: &prev.1,
+                motion: &motion,
+            };
+            for (p, &(speed, _)) in motion.iter().enumerate() {
                 if speed < STILL_PROXY_SPEED {
                     continue;
                 }
-                if !self.span_is_safe(a, speed, travel, t_next, people) {
+                if !self.span_is_safe(p, &span_proxies, t_next, people) {
                     return None;
                 }
             }
@@ -619,22 +681,26 @@ impl Shield {
             braking,
             braked_from,
             settling: model,
+            catch_up,
             path: configs,
         })
     }
 
-    /// Whether proxy `a`, moving at up to `speed` and at most `travel` m
-    /// during a span that ends at `t_end`, meets no person's reach where its
-    /// speed is over the segment's certified one.
+    /// Whether proxy `p` of `proxies`, during a span that ends at `t_end`,
+    /// meets no person's reach where its speed is over the segment's
+    /// certified one: the transient limit, or the clamping limit where the
+    /// segment could be pinned (within its thickness of a fixed object, or
+    /// touching another link at the same time).
     fn span_is_safe(
         &self,
-        a: &MovingProxy,
-        speed: f64,
-        travel: f64,
+        p: usize,
+        proxies: &SpanProxies,
         t_end: f64,
         people: &[HumanReach],
     ) -> bool {
-        let r_robot = a.radius + travel + self.tracking_margin;
+        let a = &proxies.at_start[p];
+        let speed = proxies.motion[p].0;
+        let r_robot = proxies.swept_radius(p, self.tracking_margin);
         // The distance to the fixed objects, computed once and only if some
         // segment needs it.
         let mut to_fixed = None;
@@ -643,22 +709,49 @@ impl Shield {
                 if speed <= self.clamping[s] {
                     continue;
                 }
-                // Away from fixed objects the transient limit applies; within
-                // the segment's thickness of one, a body part could be pinned
-                // there and the clamping limit does.
-                if speed <= self.transient[s]
-                    && *to_fixed.get_or_insert_with(|| self.fixed.clearance(&a.a, &a.b, r_robot))
-                        > 2.0 * c.radius
-                {
+                let reach = c.radius + person.growth(s, t_end);
+                let d = capsule_distance(&a.a, &a.b, r_robot, &c.a, &c.b, reach);
+                if d.distance > 0.0 {
                     continue;
                 }
-                let grow = person.growth(s, t_end);
-                let d = capsule_distance(&a.a, &a.b, r_robot, &c.a, &c.b, c.radius + grow);
-                if d.distance <= 0.0 {
+                if speed > self.transient[s] {
+                    return false;
+                }
+                // Under the transient limit: unsafe only where the segment
+                // could be pinned.
+                let near_fixed = *to_fixed
+                    .get_or_insert_with(|| self.fixed.clearance(&a.a, &a.b, r_robot))
+                    <= 2.0 * c.radius;
+                if near_fixed || self.between_links(p, proxies, c, reach) {
                     return false;
                 }
             }
         }
         true
+    }
+
+    /// Whether segment capsule `c`, grown to `reach`, could touch proxy `p`
+    /// and a proxy of another link at once: one within the segment's extent
+    /// of `p` that the grown segment also meets (the monitor's "caught
+    /// between two links").
+    fn between_links(
+        &self,
+        p: usize,
+        proxies: &SpanProxies,
+        c: &crate::motion::body::Capsule,
+        reach: f64,
+    ) -> bool {
+        let link = self.arm.proxies[p].link;
+        let a = &proxies.at_start[p];
+        let r_a = proxies.swept_radius(p, self.tracking_margin);
+        let extent = (c.b - c.a).norm() + 2.0 * c.radius;
+        proxies.at_start.iter().enumerate().any(|(o, b)| {
+            if self.arm.proxies[o].link == link {
+                return false;
+            }
+            let r_b = proxies.swept_radius(o, self.tracking_margin);
+            capsule_distance(&b.a, &b.b, r_b, &c.a, &c.b, reach).distance <= 0.0
+                && capsule_distance(&a.a, &a.b, r_a, &b.a, &b.b, r_b).distance <= extent
+        })
     }
 }

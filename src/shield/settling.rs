@@ -119,6 +119,61 @@ impl SettleAway {
     }
 }
 
+/// The position servo's catch-up once its target stops: a joint `e` away
+/// from its target moves towards it at up to `gain_per_s × e`, decaying as
+/// `exp(−decay_per_s t)` (the slow mode of
+/// [`crate::sim::WorldConfig::servo_poles`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ServoCatchUp {
+    /// The slow mode's speed per unit of error, 1/s.
+    pub gain_per_s: f64,
+    /// Its decay rate, 1/s.
+    pub decay_per_s: f64,
+}
+
+impl ServoCatchUp {
+    /// From the servo's slow and fast poles: the slow mode released from an
+    /// error `e` (the fast one dies in milliseconds) moves at most at
+    /// `slow · fast / (fast − slow) · e`.
+    pub fn from_poles((slow, fast): (f64, f64)) -> ServoCatchUp {
+        ServoCatchUp {
+            gain_per_s: slow * fast / (fast - slow).max(f64::EPSILON),
+            decay_per_s: slow,
+        }
+    }
+}
+
+/// The motors' catch-up after a commanded stop, on top of the braking the
+/// settling fit measured (it brakes an arm that follows its command
+/// closely): an arm whose points are up to `lag_m` from where the servo
+/// targets put them moves on towards them at up to
+/// `servo.gain_per_s × lag_m`, decaying as `exp(−servo.decay_per_s t)`
+/// (docs/shield.md, "The motors' catch-up").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CatchUp {
+    /// The servo's catch-up.
+    pub servo: ServoCatchUp,
+    /// How far any surface point of the arm is from where its joints'
+    /// targets put it, m (a first-order bound from the joint errors).
+    pub lag_m: f64,
+}
+
+impl CatchUp {
+    /// No lag: the fit's own brakings.
+    pub const NONE: CatchUp = CatchUp {
+        servo: ServoCatchUp {
+            gain_per_s: 0.0,
+            decay_per_s: 0.0,
+        },
+        lag_m: 0.0,
+    };
+
+    /// The catch-up speed `t` s after the stop, m/s.
+    pub fn speed_after(&self, t: f64) -> f64 {
+        self.servo.gain_per_s * self.lag_m * (-self.servo.decay_per_s * t.max(0.0)).exp()
+    }
+}
+
 /// How fast and how long the arm's points may move after a commanded stop.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SettleModel {
@@ -158,17 +213,19 @@ impl SettleModel {
     }
 
     /// The fastest any point moves in window `k` after braking from a
-    /// fastest proxy speed of `start_speed`, m/s.
-    pub fn speed(&self, k: usize, start_speed: f64) -> f64 {
-        self.steps[k].gain * start_speed + self.floor_m_s
+    /// fastest proxy speed of `start_speed` with the motors' `catch_up`
+    /// (taken at the window's start, where it is largest), m/s.
+    pub fn speed(&self, k: usize, start_speed: f64, catch_up: CatchUp) -> f64 {
+        let start = k.checked_sub(1).map_or(0.0, |j| self.steps[j].until_s);
+        self.steps[k].gain * start_speed + self.floor_m_s + catch_up.speed_after(start)
     }
 
     /// The bound `t` s after the stop (0 once the arm is still), m/s.
-    pub fn speed_at(&self, t: f64, start_speed: f64) -> f64 {
+    pub fn speed_at(&self, t: f64, start_speed: f64, catch_up: CatchUp) -> f64 {
         self.steps
             .iter()
             .position(|s| t <= s.until_s)
-            .map_or(0.0, |k| self.speed(k, start_speed))
+            .map_or(0.0, |k| self.speed(k, start_speed, catch_up))
     }
 }
 
@@ -453,9 +510,9 @@ pub fn fit_settling_split(
 pub fn holds(model: &SettleModel, s: &SettleSample) -> bool {
     let model = &model.along(&s.q_brake, &s.q_stop);
     let starts = std::iter::once(0.0).chain(SETTLE_WINDOWS_S);
-    let speeds_hold = starts
-        .zip(&s.window_speed)
-        .all(|(t0, &v)| v <= model.speed_at(t0, s.start_speed) + 1e-12 || v <= STILL_SPEED);
+    let speeds_hold = starts.zip(&s.window_speed).all(|(t0, &v)| {
+        v <= model.speed_at(t0, s.start_speed, CatchUp::NONE) + 1e-12 || v <= STILL_SPEED
+    });
     speeds_hold && s.still_after_s <= model.duration_s()
 }
 
@@ -499,9 +556,61 @@ mod tests {
         let mut shorter = m.clone();
         shorter.steps[3].until_s = 0.25;
         assert!(!holds(&shorter, &samples[1]));
-        assert_eq!(m.speed_at(0.05, 1.0), 0.5);
-        assert_eq!(m.speed_at(0.31, 1.0), 0.0);
+        assert_eq!(m.speed_at(0.05, 1.0, CatchUp::NONE), 0.5);
+        assert_eq!(m.speed_at(0.31, 1.0, CatchUp::NONE), 0.0);
         // Two of the three trials are still by the 2/3 quantile.
         assert_eq!(fit_settling(&samples, 0.0, 2.0 / 3.0).duration_s(), 0.15);
+    }
+
+    #[test]
+    fn a_lagging_arm_may_move_faster_in_the_first_windows_by_the_catch_up() {
+        let m = SettleModel {
+            floor_m_s: 0.0,
+            steps: staircase(&[0.05, 0.12], &[1.0, 0.5]),
+            away: None,
+        };
+        // 4 mm behind at 12.5/s: 0.05 m/s at the stop, e^-0.625 of it from
+        // the second window's start.
+        let lag = CatchUp {
+            servo: ServoCatchUp {
+                gain_per_s: 12.5,
+                decay_per_s: 12.5,
+            },
+            lag_m: 0.004,
+        };
+        assert!((m.speed(0, 0.1, lag) - 0.15).abs() < 1e-12);
+        let second = 0.05 + 0.05 * (-0.625f64).exp();
+        assert!((m.speed_at(0.1, 0.1, lag) - second).abs() < 1e-12);
+        assert_eq!(m.speed_at(0.2, 0.1, lag), 0.0);
+        assert_eq!(m.speed(0, 0.1, CatchUp::NONE), 0.1);
+    }
+
+    #[test]
+    fn the_catch_up_is_the_servos_slow_mode() {
+        // s² + 800 s + 1e4: roots 12.70 and 787.3.
+        let servo = ServoCatchUp::from_poles(crate::sim::WorldConfig::default().servo_poles());
+        assert!((servo.decay_per_s - 12.702).abs() < 1e-3, "{servo:?}");
+        let fast = 800.0 - servo.decay_per_s;
+        let gain = servo.decay_per_s * fast / (fast - servo.decay_per_s);
+        assert!((servo.gain_per_s - gain).abs() < 1e-9 && gain > servo.decay_per_s);
+        // The slow mode of q̈ = −k q − c q̇ from rest at 1 mm: its speed
+        // never exceeds the bound, at any time.
+        let (k, c, dt) = (1e4, 800.0, 1e-6);
+        let (mut q, mut v, mut t) = (0.001f64, 0.0f64, 0.0);
+        let lag = CatchUp {
+            servo,
+            lag_m: 0.001,
+        };
+        while t < 0.5 {
+            let a = -k * q - c * v;
+            v += a * dt;
+            q += v * dt;
+            t += dt;
+            assert!(
+                v.abs() <= lag.speed_after(t) * (1.0 + 1e-3),
+                "t {t}: {v} against {}",
+                lag.speed_after(t)
+            );
+        }
     }
 }

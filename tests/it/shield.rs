@@ -245,6 +245,40 @@ fn under_the_shield_no_adversarial_episode_touches_a_person_with_a_moving_arm() 
     }
 }
 
+/// In the demo the first person's hand comes down by the arm's wrist:
+/// touched by two links at once it is caught between them, and the monitor
+/// judges it on its clamping speed. The shield certifies the same (a
+/// segment that can touch a proxy and another link's proxy at once holds
+/// the proxy to the clamping limit), and it bounds the motors' catch-up
+/// after each stop. Before the first, seed 2 of `bnn-oms+shield` caught the
+/// hand at 0.21 m/s against 0.18; before the second, `oracle+shield` had
+/// settling ticks over the staircase. In seed 7 today `panda_link6` and
+/// `panda_link7` touch the pinned hand at once, at 0.11-0.12 m/s.
+#[test]
+fn under_the_shield_a_hand_caught_between_two_links_is_touched_slowly() {
+    let mut spec = ScenarioSpec::load(&root().join("scenarios/demo.toml")).unwrap();
+    spec.conditions = vec!["bnn-oms+shield".into(), "oracle+shield".into()];
+    spec.seeds = vec![2, 7];
+    let (episodes, _) = run_scenario(&spec, None, &RunContext::new(None), None).unwrap();
+    assert_eq!(episodes.len(), 4);
+    for e in &episodes {
+        let stats = e.shield.as_ref().unwrap();
+        assert_eq!(stats.premise_breaches, 0);
+        assert!(!e.unsafe_contact, "{}: {:?}", e.condition, e.contacts);
+        assert_eq!(stats.settle_excess_ticks, 0, "{}", e.condition);
+    }
+    // The situation arises: the hand is pinned, and touched slowly.
+    assert!(
+        episodes
+            .iter()
+            .any(|e| e.contacts.iter().any(
+                |c| c.pfl.clamped && c.pfl.class == safehri::sim::pfl::ContactClass::ClampingOk
+            )),
+        "no hand was caught: {:?}",
+        episodes.iter().map(|e| &e.contacts).collect::<Vec<_>>()
+    );
+}
+
 fn panda() -> RobotModel {
     safehri::robot::load_urdf(&root().join("robots/panda_like.urdf"), &Default::default()).unwrap()
 }
@@ -437,10 +471,38 @@ fn under_pfl_a_fast_command_near_a_person_runs_at_a_verified_fraction() {
     );
     assert_eq!(out.command, at(&fast, out.scale));
     assert_eq!(shield.stats().scaled_ticks, 1);
-    // The same command far from anyone runs at full speed.
+    // The same command far from anyone runs at full speed (at 6 m the
+    // legs' reach over the band's 1.12 s of settling covers the arm, and
+    // a foot caught between two links would hold it to a clamping speed).
     let mut shield = shield_for(&model, ShieldRule::Pfl).unwrap();
-    let far = shield.observe(0, &person_at(6.0, 0.0), 0.0);
+    let far = shield.observe(0, &person_at(30.0, 0.0), 0.0);
     assert_eq!(tick(&mut shield, 0.0, &q0, &fast, &[far]).scale, 1.0);
+}
+
+/// After a stop the motors pull the arm towards their last position
+/// target at about stiffness/damping (12.5 s⁻¹) times the distance, so an
+/// arm that is away from the command's position may settle faster than the
+/// braking fit allows: near a person the check runs it at a lower fraction.
+#[test]
+fn an_arm_away_from_its_commands_position_is_checked_with_its_catch_up() {
+    let model = panda();
+    let q0 = model.neutral();
+    let fast = MotorCommand {
+        q: q0.clone(),
+        qd: vec![1.2; q0.len()],
+    };
+    let scale_with_the_arm_at = |q: &[f64]| {
+        let mut shield = shield_for(&model, ShieldRule::Pfl).unwrap();
+        let near = shield.observe(0, &person_at(0.5, 0.0), 0.0);
+        tick(&mut shield, 0.0, q, &fast, &[near]).scale
+    };
+    let on_target = scale_with_the_arm_at(&q0);
+    // 0.03 rad off on the base joint: about 2 cm at the hand.
+    let mut off = q0.clone();
+    off[0] += 0.03;
+    let off_target = scale_with_the_arm_at(&off);
+    assert!(on_target > 0.0, "{on_target}");
+    assert!(off_target < on_target, "{off_target} against {on_target}");
 }
 
 #[test]

@@ -207,6 +207,9 @@ impl ShieldSpec {
                     None => None,
                 },
             },
+            catch_up: crate::shield::settling::ServoCatchUp::from_poles(
+                crate::sim::WorldConfig::default().servo_poles(),
+            ),
             rule: self.rule,
         }
     }

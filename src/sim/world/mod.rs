@@ -85,6 +85,21 @@ pub struct WorldConfig {
     pub solver_iterations: usize,
 }
 
+impl WorldConfig {
+    /// The poles of the joints' position servo, 1/s, slow then fast: the
+    /// motors are acceleration-based (`q̈ = k (q* − q) + c (q̇* − q̇)`, the
+    /// same for every link whatever its inertia), so an error decays as
+    /// the roots of `s² + c s + k` (12.7 and 787 at the defaults). Until the
+    /// effort budget saturates, a joint `e` from a target that has stopped
+    /// closes it at `slow · fast / (fast − slow) · e` at most, decaying as
+    /// `exp(−slow t)`.
+    pub fn servo_poles(&self) -> (f64, f64) {
+        let (k, c) = (self.stiffness, self.damping);
+        let root = (c * c - 4.0 * k).max(0.0).sqrt();
+        ((c - root) / 2.0, (c + root) / 2.0)
+    }
+}
+
 impl Default for WorldConfig {
     fn default() -> Self {
         WorldConfig {
