@@ -92,7 +92,9 @@ impl WorldConfig {
     /// the roots of `s² + c s + k` (12.7 and 787 at the defaults). Until the
     /// effort budget saturates, a joint `e` from a target that has stopped
     /// closes it at `slow · fast / (fast − slow) · e` at most, decaying as
-    /// `exp(−slow t)`.
+    /// `exp(−slow t)`. An underdamped servo (`c² < 4k`) rings instead: both
+    /// are then `c / 2`, and a catch-up bound built from them is so large
+    /// that a shield holds a lagging arm wherever a person can reach it.
     pub fn servo_poles(&self) -> (f64, f64) {
         let (k, c) = (self.stiffness, self.damping);
         let root = (c * c - 4.0 * k).max(0.0).sqrt();
