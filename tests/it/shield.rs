@@ -300,6 +300,14 @@ fn shield_for(
     )
 }
 
+/// A command at `q` with every joint moving at `rate` rad/s.
+fn every_joint_at(q: &[f64], rate: f64) -> MotorCommand {
+    MotorCommand {
+        q: q.to_vec(),
+        qd: vec![rate; q.len()],
+    }
+}
+
 /// `command` at the fraction `f` of its speed.
 fn at(command: &MotorCommand, f: f64) -> MotorCommand {
     MotorCommand {
@@ -377,10 +385,7 @@ fn the_settling_bound_follows_the_band_the_braking_runs_in() {
 fn the_check_stops_the_arm_for_a_near_person_and_lets_it_go_for_a_far_one() {
     let model = panda();
     let q0 = model.neutral();
-    let moving = MotorCommand {
-        q: q0.clone(),
-        qd: vec![1.0; q0.len()],
-    };
+    let moving = every_joint_at(&q0, 1.0);
     // Far away: the command passes at full speed. (At the neutral pose
     // q2 = 0, inside the band where the arm settles slowly: its 1.12 s of
     // settling let a leg reach 8.6 m at the default 6.6 m/s.)
@@ -432,10 +437,7 @@ fn the_check_stops_the_arm_for_a_near_person_and_lets_it_go_for_a_far_one() {
 fn the_pfl_rule_lets_the_arm_creep_into_a_person_where_the_stop_rule_does_not() {
     let model = panda();
     let q0 = model.neutral();
-    let creep = MotorCommand {
-        q: q0.clone(),
-        qd: vec![0.02; q0.len()],
-    };
+    let creep = every_joint_at(&q0, 0.02);
     let mut verdicts = Vec::new();
     for rule in [ShieldRule::Stop, ShieldRule::Pfl] {
         // A person at the arm: every region's permissible speed (the head's
@@ -458,10 +460,7 @@ fn under_pfl_a_fast_command_near_a_person_runs_at_a_verified_fraction() {
     let model = panda();
     let q0 = model.neutral();
     // 1.2 rad/s on every joint: the arm's surface well above 1 m/s.
-    let fast = MotorCommand {
-        q: q0.clone(),
-        qd: vec![1.2; q0.len()],
-    };
+    let fast = every_joint_at(&q0, 1.2);
     let mut shield = shield_for(&model, ShieldRule::Pfl).unwrap();
     let near = shield.observe(0, &person_at(0.5, 0.0), 0.0);
     let out = tick(&mut shield, 0.0, &q0, &fast, &[near]);
@@ -480,17 +479,14 @@ fn under_pfl_a_fast_command_near_a_person_runs_at_a_verified_fraction() {
 }
 
 /// After a stop the motors pull the arm towards their last position
-/// target at about stiffness/damping (12.5 s⁻¹) times the distance, so an
+/// target at up to 12.9 s⁻¹ times the distance (the servo's slow mode), so an
 /// arm that is away from the command's position may settle faster than the
 /// braking fit allows: near a person the check runs it at a lower fraction.
 #[test]
 fn an_arm_away_from_its_commands_position_is_checked_with_its_catch_up() {
     let model = panda();
     let q0 = model.neutral();
-    let fast = MotorCommand {
-        q: q0.clone(),
-        qd: vec![1.2; q0.len()],
-    };
+    let fast = every_joint_at(&q0, 1.2);
     let scale_with_the_arm_at = |q: &[f64]| {
         let mut shield = shield_for(&model, ShieldRule::Pfl).unwrap();
         let near = shield.observe(0, &person_at(0.5, 0.0), 0.0);
@@ -509,10 +505,7 @@ fn an_arm_away_from_its_commands_position_is_checked_with_its_catch_up() {
 fn a_person_faster_than_the_bounds_gets_the_failsafe_until_back_under_them() {
     let model = panda();
     let q0 = model.neutral();
-    let slow = MotorCommand {
-        q: q0.clone(),
-        qd: vec![0.1; q0.len()],
-    };
+    let slow = every_joint_at(&q0, 0.1);
     let mut shield = shield_for(&model, ShieldRule::Pfl).unwrap();
     let p = shield.observe(0, &person_at(6.0, 0.0), 0.0);
     assert!(!tick(&mut shield, 0.0, &q0, &slow, &[p]).failsafe);
@@ -532,10 +525,7 @@ fn a_person_faster_than_the_bounds_gets_the_failsafe_until_back_under_them() {
 fn the_arm_is_compared_with_the_certified_path_at_every_tick() {
     let model = panda();
     let q0 = model.neutral();
-    let moving = MotorCommand {
-        q: q0.clone(),
-        qd: vec![0.5; q0.len()],
-    };
+    let moving = every_joint_at(&q0, 0.5);
     let mut shield = shield_for(&model, ShieldRule::Pfl).unwrap();
     let far = shield.observe(0, &person_at(6.0, 0.0), 0.0);
     tick(&mut shield, 0.0, &q0, &moving, std::slice::from_ref(&far));
