@@ -24,7 +24,7 @@ use super::observer::{Observer, PoseSensor, true_future};
 use super::scene::{Arm, build_world, load_arm, load_environment, load_people, person_seed};
 use super::setup::{forecaster, planner_config};
 use super::spec::ScenarioSpec;
-use super::speed_profile::SpeedProfile;
+use super::speed_profile::{Lookahead, SpeedProfile};
 use super::tally::{EpisodeEnd, EpisodeTally, ReplanTally};
 use super::task::TaskTracker;
 use crate::motion::Motion;
@@ -171,6 +171,9 @@ struct EpisodeLoop<'a> {
     /// The shield's speed profile along the current plan (shielded
     /// conditions with a forecast).
     profile: SpeedProfile,
+    /// Where the forecast puts the people a little after each tick, for the
+    /// shield to yield to (`shield.lookahead_s`).
+    lookahead: Lookahead,
     tally: EpisodeTally,
     ticks: u64,
     physics_per_control: u64,
@@ -295,6 +298,7 @@ impl<'a> EpisodeLoop<'a> {
             separation,
             plan_clock: 0.0,
             profile: SpeedProfile::none(),
+            lookahead: Lookahead::new(spec.shield.lookahead_s),
             observers: (0..spec.humans.len())
                 .map(|i| Observer::new(&spec.sensing, person_seed(episode.seed, i)))
                 .collect(),
@@ -367,18 +371,21 @@ impl<'a> EpisodeLoop<'a> {
         });
         self.record_replan(&forecast, &outcome)?;
         self.plan_clock = outcome.plan.t0;
-        if let Some((shield, _)) = self
-            .shield
-            .as_ref()
-            .filter(|_| self.spec.shield.speed_profile)
-        {
+        if self.shield.is_some() {
             let input = &forecast.input;
             let forecasts = match (&input.forecasts, &input.fallback) {
                 (Ok(f), _) => f.as_slice(),
                 (Err(_), Ok(f)) => f.as_slice(),
                 (Err(_), Err(_)) => &[],
             };
-            self.profile = SpeedProfile::new(shield, &outcome.plan, forecasts);
+            self.lookahead.update(now, forecasts);
+            if let Some((shield, _)) = self
+                .shield
+                .as_ref()
+                .filter(|_| self.spec.shield.speed_profile)
+            {
+                self.profile = SpeedProfile::new(shield, &outcome.plan, forecasts);
+            }
         }
         self.plan = Some(outcome.plan);
         Ok(())
@@ -454,10 +461,24 @@ impl<'a> EpisodeLoop<'a> {
                     shield.observe(i, &pose, at)
                 })
                 .collect();
+            let read_at = now - shield.latency();
+            let ahead: Vec<_> = self
+                .lookahead
+                .poses(now)
+                .iter()
+                .map(|pose| shield.reach_of(pose, read_at))
+                .collect();
             let qd = self.world.joint_velocities();
             let before = shield.has_taken_over();
             let nominal = cmd.clone();
-            let decision = shield.filter(now, (q, &qd), |f| scaled(&nominal, f), &reach, scale);
+            let decision = shield.filter(
+                now,
+                (q, &qd),
+                |f| scaled(&nominal, f),
+                &reach,
+                &ahead,
+                scale,
+            );
             scale = decision.scale;
             cmd = self.guard.filter(&decision.command.q, &decision.command.qd);
             if let Some(rec) = self.recorder.as_mut() {

@@ -8,6 +8,12 @@
 //! reach is grown over the check's whole horizon at the arm's full speed)
 //! and cost most of the task, so it stays an option (docs/shield.md). A
 //! condition blind to the person (`none`, `reactive`) has no profile.
+//!
+//! [`Lookahead`] is the other use of the forecast under the shield
+//! (`shield.lookahead_s`): the people where the last replan's forecast puts
+//! them a little after each control tick, which the shield makes every
+//! command verify against too, so that the arm slows before a person's
+//! reach covers it rather than being stopped when it does.
 
 use nalgebra::Point3;
 
@@ -68,6 +74,41 @@ impl SpeedProfile {
             return 1.0;
         }
         self.caps.get(k as usize).copied().unwrap_or(1.0)
+    }
+}
+
+/// The people the shield yields to: where the last replan's forecast puts
+/// them `lookahead_s` after a control tick.
+#[derive(Clone, Debug, Default)]
+pub struct Lookahead {
+    lookahead_s: f64,
+    /// When the forecasts' current poses were true, s.
+    from: f64,
+    forecasts: Vec<HumanForecast>,
+}
+
+impl Lookahead {
+    /// Yielding `lookahead_s` ahead (0: never).
+    pub fn new(lookahead_s: f64) -> Self {
+        Lookahead {
+            lookahead_s,
+            ..Lookahead::default()
+        }
+    }
+
+    /// Takes a replan's `forecasts`, whose current poses were true at `from`.
+    pub fn update(&mut self, from: f64, forecasts: &[HumanForecast]) {
+        if self.lookahead_s > 0.0 {
+            self.from = from;
+            self.forecasts = forecasts.to_vec();
+        }
+    }
+
+    /// Each person's forecast pose `lookahead_s` after `now` (none when off
+    /// or without a forecast).
+    pub fn poses(&self, now: f64) -> Vec<[Point3<f64>; 17]> {
+        let t = now + self.lookahead_s - self.from;
+        self.forecasts.iter().map(|f| pose_at(f, t)).collect()
     }
 }
 

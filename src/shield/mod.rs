@@ -41,6 +41,7 @@ pub mod braking;
 mod error;
 pub mod fit;
 pub mod fixed;
+mod forecast;
 pub mod margin;
 pub mod premise;
 pub mod reach;
@@ -54,7 +55,7 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 
-use crate::robot::{MotorCommand, PlacedCapsule, ProxyArm, RobotModel, capsule_distance};
+use crate::robot::{MotorCommand, PlacedCapsule, ProxyArm, RobotModel};
 use crate::sim::World;
 use crate::sim::pfl::{BodyRegion, PflTable, STILL_SPEED};
 use braking::Braking;
@@ -293,7 +294,7 @@ impl Shield {
     /// The reachable set of person `i` read in `pose`, true at
     /// `observed_at`; the read is checked against the speed bounds.
     pub fn observe(&mut self, i: usize, pose: &[Point3<f64>; 17], observed_at: f64) -> HumanReach {
-        let reach = HumanReach::new(pose, observed_at, self.human_reach, self.measurement_margin);
+        let reach = self.reach_of(pose, observed_at);
         self.premise.observe(
             i,
             &reach.capsules,
@@ -357,69 +358,27 @@ impl Shield {
             .collect()
     }
 
-    /// The fraction of its speed, at least the smallest of [`SPEED_SCALES`],
-    /// that the arm at `q` moving at `qd` may keep if the people stand in
-    /// `poses` when it gets there: the speed the check would certify against
-    /// their reachable sets grown over the check's horizon (the period, the
-    /// braking, the settling). A planner that slows to it in advance yields
-    /// before the shield has to stop it (the scenario's optional speed
-    /// profile).
-    pub fn forecast_speed_cap(&self, q: &[f64], qd: &[f64], poses: &[[Point3<f64>; 17]]) -> f64 {
-        let fastest_joint = qd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        // The braking's end is not known here: the longer staircase.
-        let settle = self.settling.longest_s();
-        let horizon = self.period + fastest_joint / self.decel + settle;
-        let floor = SPEED_SCALES[SPEED_SCALES.len() - 1];
-        let mut cap = 1.0f64;
-        let reaches: Vec<HumanReach> = poses
-            .iter()
-            .map(|pose| HumanReach::new(pose, 0.0, self.human_reach, self.measurement_margin))
-            .collect();
-        for a in self.arm.moving_proxies(q, &[qd]) {
-            if a.speed < STILL_PROXY_SPEED {
-                continue;
-            }
-            let r_robot = a.radius + self.tracking_margin;
-            let to_fixed = self.fixed.clearance(&a.a, &a.b, r_robot);
-            for reach in &reaches {
-                for (s, c) in reach.capsules.iter().enumerate() {
-                    if a.speed <= self.clamping[s] {
-                        continue;
-                    }
-                    let grow = reach.growth(s, horizon);
-                    let d = capsule_distance(&a.a, &a.b, r_robot, &c.a, &c.b, c.radius + grow);
-                    if d.distance > 0.0 {
-                        continue;
-                    }
-                    let allowed = if to_fixed <= 2.0 * c.radius {
-                        self.clamping[s]
-                    } else {
-                        self.transient[s]
-                    };
-                    cap = cap.min(allowed / a.speed);
-                }
-            }
-        }
-        cap.clamp(floor, 1.0)
-    }
-
     /// The command to send at control tick `t0` with the arm measured at
     /// `(q, qd)`: the largest fraction of `candidate`'s speed (at most
     /// `max_scale`) whose failsafe is verified against `people`, else the
     /// last verified failsafe. `candidate(f)` is the plan's command at the
-    /// fraction `f` of its speed.
+    /// fraction `f` of its speed. With `ahead` (the people where a forecast
+    /// puts them a little later, as [`HumanReach`]es grown from now) the
+    /// fraction must verify against those too; when none does, the arm
+    /// yields: it runs the slowest fraction that verifies against `people`.
     pub fn filter(
         &mut self,
         t0: f64,
         (q, qd): (&[f64], &[f64]),
         candidate: impl Fn(f64) -> MotorCommand,
         people: &[HumanReach],
+        ahead: &[HumanReach],
         max_scale: f64,
     ) -> ShieldDecision {
         let started = Instant::now();
         self.stats.checked_ticks += 1;
         self.measure_tracking(t0, q, qd);
-        let decision = self.decide(t0, (q, qd), candidate, people, max_scale);
+        let decision = self.decide(t0, (q, qd), candidate, (people, ahead), max_scale);
         self.scale_sum += decision.scale;
         let ms = started.elapsed().as_secs_f64() * 1e3;
         self.stats.check_ms.push((ms * 1e3).round() / 1e3);
@@ -431,7 +390,7 @@ impl Shield {
         t0: f64,
         (q, qd): (&[f64], &[f64]),
         candidate: impl Fn(f64) -> MotorCommand,
-        people: &[HumanReach],
+        (people, ahead): (&[HumanReach], &[HumanReach]),
         max_scale: f64,
     ) -> ShieldDecision {
         if !self.premise.breached() {
@@ -441,37 +400,23 @@ impl Shield {
             } else {
                 vec![0.0]
             };
+            // The slowest fraction verified against the people now, should
+            // none also verify against the forecast.
+            let mut slowest = None;
             for f in ladder {
                 let cmd = candidate(f);
                 // The arm settles after any motion, commanded or still ringing.
                 let moving = cmd.qd.iter().chain(qd).any(|v| v.abs() > SETTLED_RAD_S);
-                if let Some(Verified {
-                    braking,
-                    braked_from,
-                    settling,
-                    catch_up,
-                    path,
-                }) = self.verify(t0, (q, qd), &cmd, moving, people)
-                {
-                    self.expected = Some(braking.q0.clone());
-                    self.failsafe = Some(Failsafe {
-                        braking,
-                        scale: f,
-                        braked_from,
-                        settling,
-                        catch_up,
-                    });
-                    self.last_path = path;
-                    self.taken_over = false;
-                    if f < 1.0 {
-                        self.stats.scaled_ticks += 1;
+                if let Some(v) = self.verify(t0, (q, qd), &cmd, moving, people) {
+                    if ahead.is_empty() || self.verify(t0, (q, qd), &cmd, moving, ahead).is_some() {
+                        return self.run_verified(f, cmd, v);
                     }
-                    return ShieldDecision {
-                        command: cmd,
-                        scale: f,
-                        failsafe: false,
-                    };
+                    slowest = Some((f, cmd, v));
                 }
+            }
+            if let Some((f, cmd, v)) = slowest {
+                self.stats.yielded_ticks += 1;
+                return self.run_verified(f, cmd, v);
             }
         }
         self.stats.rejected_ticks += 1;
@@ -503,6 +448,36 @@ impl Shield {
             },
             scale,
             failsafe: true,
+        }
+    }
+
+    /// Runs `cmd`, the fraction `f` of the plan's command, whose failsafe
+    /// `verified` is: it becomes the failsafe to fall back on.
+    fn run_verified(&mut self, f: f64, cmd: MotorCommand, verified: Verified) -> ShieldDecision {
+        let Verified {
+            braking,
+            braked_from,
+            settling,
+            catch_up,
+            path,
+        } = verified;
+        self.expected = Some(braking.q0.clone());
+        self.failsafe = Some(Failsafe {
+            braking,
+            scale: f,
+            braked_from,
+            settling,
+            catch_up,
+        });
+        self.last_path = path;
+        self.taken_over = false;
+        if f < 1.0 {
+            self.stats.scaled_ticks += 1;
+        }
+        ShieldDecision {
+            command: cmd,
+            scale: f,
+            failsafe: false,
         }
     }
 

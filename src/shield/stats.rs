@@ -15,6 +15,11 @@ pub struct ShieldStats {
     /// Control ticks that ran a verified fraction below 1 of the command.
     #[serde(default)]
     pub scaled_ticks: usize,
+    /// Control ticks that ran slower than the check allows because the
+    /// forecast's people would not let the command pass a little later
+    /// (`shield.lookahead_s`).
+    #[serde(default)]
+    pub yielded_ticks: usize,
     /// Mean fraction of the commanded speed the arm ran at (0 while the
     /// failsafe holds it).
     #[serde(default)]

@@ -17,7 +17,7 @@ use safehri::scenario::{Episode, EpisodeMetrics, ScenarioSpec};
 use safehri::shield::fit::fit_reach;
 use safehri::shield::fixed::FixedGeometry;
 use safehri::shield::reach::{FIRST_ARM_SEGMENT, FIRST_LEG_SEGMENT, SpeedBounds, TravelEnvelope};
-use safehri::shield::{Shield, ShieldDecision};
+use safehri::shield::{SPEED_SCALES, Shield, ShieldDecision};
 use safehri::shield::{ShieldConfig, ShieldRule};
 use safehri::sim::pfl::PflTable;
 
@@ -325,7 +325,7 @@ fn tick(
     people: &[safehri::shield::reach::HumanReach],
 ) -> ShieldDecision {
     let rest = vec![0.0; q.len()];
-    shield.filter(t, (q, &rest), |f| at(command, f), people, 1.0)
+    shield.filter(t, (q, &rest), |f| at(command, f), people, &[], 1.0)
 }
 
 /// A standing person whose hips are at (x, y).
@@ -379,6 +379,46 @@ fn the_settling_bound_follows_the_band_the_braking_runs_in() {
         err.contains("settle_away.joint = 7") && err.contains("7 moving joints"),
         "{err}"
     );
+}
+
+/// `shield.lookahead_s`: a command that verifies against the person read
+/// now but not against where the forecast puts them runs at the slowest
+/// fraction that verifies (the arm yields); with nothing ahead, or a
+/// forecast as far as the read, it runs as before. The yield never runs a
+/// command the check did not pass.
+#[test]
+fn the_arm_yields_to_a_forecast_person_before_the_shield_must_stop_it() {
+    let model = panda();
+    let mut q = model.neutral();
+    q[1] = 0.96;
+    let moving = every_joint_at(&q, 1.0);
+    let run = |ahead_at: Option<f64>| {
+        let mut shield = shield_for(&model, ShieldRule::Stop).unwrap();
+        let far = shield.observe(0, &person_at(6.0, 0.0), 0.0);
+        let ahead: Vec<_> = ahead_at
+            .map(|x| shield.reach_of(&person_at(x, 0.0), 0.0))
+            .into_iter()
+            .collect();
+        let rest = vec![0.0; q.len()];
+        let out = shield.filter(0.0, (&q, &rest), |f| at(&moving, f), &[far], &ahead, 1.0);
+        (out, shield.stats())
+    };
+    let (alone, stats) = run(None);
+    assert_eq!(
+        (alone.scale, alone.failsafe, stats.yielded_ticks),
+        (1.0, false, 0)
+    );
+    let (same, stats) = run(Some(6.0));
+    assert_eq!(
+        (same.scale, same.failsafe, stats.yielded_ticks),
+        (1.0, false, 0)
+    );
+    // Forecast at the table: no fraction verifies against it under `stop`,
+    // so the arm runs the slowest one the read person allows.
+    let (yielded, stats) = run(Some(0.45));
+    assert!(!yielded.failsafe, "{yielded:?}");
+    assert_eq!(yielded.scale, SPEED_SCALES[SPEED_SCALES.len() - 1]);
+    assert_eq!((stats.yielded_ticks, stats.interventions), (1, 0));
 }
 
 #[test]

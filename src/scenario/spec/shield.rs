@@ -85,6 +85,14 @@ pub struct ShieldSpec {
     /// the shield itself certifies, see docs/shield.md).
     #[serde(default)]
     pub speed_profile: bool,
+    /// Yield to the forecast: every command must also verify against each
+    /// person's reachable set grown from where the forecast puts them this
+    /// many seconds ahead, else the arm runs the slowest fraction the check
+    /// passes (0: off; conditions without a forecast never yield). Safety
+    /// rests on the check alone; this only slows the arm before the shield
+    /// has to take over.
+    #[serde(default)]
+    pub lookahead_s: f64,
 }
 
 /// `[shield.travel]`: the farthest a point of each body group travels in
@@ -233,6 +241,7 @@ impl Default for ShieldSpec {
             settle_away: None,
             rule: ShieldRule::default(),
             speed_profile: false,
+            lookahead_s: 0.0,
         }
     }
 }

@@ -35,6 +35,8 @@ const NOISE_M: Bounds = Bounds::below(0.0, 1.0, "metres");
 const DROPOUT: Bounds = Bounds::below(0.0, 1.0, "a probability");
 /// Sensor latency, seconds.
 const LATENCY_S: Bounds = Bounds::below(0.0, 2.0, "seconds");
+/// How far ahead the shield yields to the forecast (the forecasts reach 2 s).
+const LOOKAHEAD_S: Bounds = Bounds::closed(0.0, 2.0, "seconds");
 /// Sampled futures per prediction.
 const SAMPLES: (usize, usize) = (1, 1024);
 /// Inflation factor λ on σ.
@@ -517,6 +519,7 @@ impl ScenarioSpec {
             &PROBABILITY,
             s.margin_probability,
         )?;
+        number("shield.lookahead_s", &LOOKAHEAD_S, s.lookahead_s)?;
         if let Some(l) = s.latency_s {
             number("shield.latency_s", &LATENCY_S, l)?;
             if l < self.sensing.latency_s {
