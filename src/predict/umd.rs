@@ -319,10 +319,11 @@ pub fn calibrate(
     } else {
         all
     };
-    // Per window: (pose, root) variance, the σ-fit terms and the conformal
-    // scores of the OMS sample (on the network's own σ).
+    // Per window: (pose, root) variance, the σ-fit terms (only where the σ
+    // factor is fitted: `sigma_terms`) and the conformal scores of the OMS
+    // sample (on the network's own σ).
     type WindowParts = ((f64, f64), Vec<[f32; 3]>, Option<Vec<f64>>);
-    let pass = |sensor: &SensorModel| -> Result<Vec<WindowParts>, _> {
+    let pass = |sensor: &SensorModel, sigma_terms: bool| -> Result<Vec<WindowParts>, _> {
         refs.par_iter()
             .enumerate()
             .map(|(i, r)| {
@@ -355,12 +356,17 @@ pub fn calibrate(
                             let sigma = &p.sigma.as_ref()?[pick.index];
                             Some(frame_scores(&p.samples[pick.index], sigma, &truth))
                         });
-                    (parts, coordinate_terms(&p, &truth), scores)
+                    let terms = if sigma_terms {
+                        coordinate_terms(&p, &truth)
+                    } else {
+                        Vec::new()
+                    };
+                    (parts, terms, scores)
                 })
             })
             .collect::<Result<_, _>>()
     };
-    let per_window = pass(&cfg.sensor)?;
+    let per_window = pass(&cfg.sensor, true)?;
     let mut parts: Vec<(f64, f64)> = Vec::with_capacity(per_window.len());
     let mut scores: Vec<Option<Vec<f64>>> = Vec::with_capacity(per_window.len());
     let mut terms: Vec<[f32; 3]> = Vec::new();
@@ -424,7 +430,7 @@ pub fn calibrate(
             noise_m,
             ..cfg.sensor
         };
-        let (d, scores): (Vec<f64>, Vec<_>) = pass(&sensor)?
+        let (d, scores): (Vec<f64>, Vec<_>) = pass(&sensor, false)?
             .into_iter()
             .map(|(p, _, s)| (score.combine(p), s))
             .unzip();
