@@ -146,6 +146,12 @@ impl StaticShape {
     }
 }
 
+/// What a cheap lower bound must clear the cut by before it skips a pair,
+/// m: more than its error (rounding, and at most about 1e-6 m where
+/// [`closest_segment_params`] treats nearly parallel segments as parallel),
+/// so that a skipped pair is one the exact distance would have dropped too.
+const BOUND_SLACK: f64 = 1e-5;
+
 /// One placed static shape.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StaticObstacle {
@@ -155,6 +161,32 @@ pub struct StaticObstacle {
     pub pose: Isometry3<f64>,
     /// The shape in that frame.
     pub shape: StaticShape,
+}
+
+impl StaticObstacle {
+    /// A lower bound on the distance from proxy `s`'s axis to a cylinder,
+    /// in closed form, where the exact one needs a search: the cylinder
+    /// lies inside the capsule of its axis and radius, so no point is
+    /// nearer the cylinder than that capsule. `None` for other shapes.
+    fn axis_bound(&self, s: &ProxyState) -> Option<f64> {
+        let StaticShape::Cylinder {
+            half_height,
+            radius,
+        } = self.shape
+        else {
+            return None;
+        };
+        let (la, lb) = (
+            self.pose.inverse_transform_point(&s.a),
+            self.pose.inverse_transform_point(&s.b),
+        );
+        let (ca, cb) = (
+            Point3::new(0.0, -half_height, 0.0),
+            Point3::new(0.0, half_height, 0.0),
+        );
+        let (u, v) = closest_segment_params(&la, &lb, &ca, &cb);
+        Some(((la + (lb - la) * u) - (ca + (cb - ca) * v)).norm() - radius)
+    }
 }
 
 /// The closest point of segment `a`-`b` (world) to `o`: its parameter, and
@@ -411,6 +443,12 @@ impl StaticObstacles {
                 if shape.shape.signed_distance(&local).0 - half - s.radius >= within {
                     continue;
                 }
+                if shape
+                    .axis_bound(s)
+                    .is_some_and(|bound| bound - s.radius >= within + BOUND_SLACK)
+                {
+                    continue;
+                }
                 let d = self.distance(s, o);
                 if d.distance < within {
                     f(NearPair {
@@ -548,6 +586,51 @@ mod tests {
         }
         // Both branches of the box were exercised.
         assert!(outside > 200 && outside < 1900, "{outside} of {closed}");
+    }
+
+    #[test]
+    fn the_cylinder_bound_never_exceeds_the_distance_the_search_finds() {
+        let o = StaticObstacle {
+            name: "table/leg".into(),
+            pose: Isometry3::translation(0.54, 0.34, 0.355)
+                * nalgebra::UnitQuaternion::from_euler_angles(
+                    std::f64::consts::FRAC_PI_2,
+                    0.0,
+                    0.0,
+                ),
+            shape: StaticShape::Cylinder {
+                half_height: 0.355,
+                radius: 0.025,
+            },
+        };
+        let mut seed = 11;
+        let (mut tight, mut far) = (0, 0);
+        for k in 0..4000 {
+            let mut p = || {
+                Point3::new(
+                    0.54 + uniform(&mut seed),
+                    0.34 + uniform(&mut seed),
+                    0.5 + uniform(&mut seed),
+                )
+            };
+            let (a, mut b) = (p(), p());
+            if k % 4 == 0 {
+                // Parallel to the leg, the bound's degenerate case.
+                b = Point3::new(a.x, a.y, b.z);
+            }
+            let s = proxy(a.into(), b.into(), 0.05);
+            let exact = StaticObstacles {
+                shapes: vec![o.clone()],
+            }
+            .distance(&s, 0)
+            .distance;
+            let bound = o.axis_bound(&s).unwrap() - s.radius;
+            assert!(bound <= exact + 1e-9, "{a} {b}: bound {bound} over {exact}");
+            tight += usize::from(exact - bound < 1e-3);
+            far += usize::from(bound >= 0.18);
+        }
+        // The bound is tight where the segment faces the mantle, and skips most.
+        assert!(tight > 400 && far > 2000, "{tight} tight, {far} far");
     }
 
     #[test]

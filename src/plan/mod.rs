@@ -21,6 +21,7 @@ pub mod bench;
 pub mod chomp;
 pub mod costs;
 pub mod environment;
+pub mod memo;
 pub mod obstacles;
 pub mod planner;
 pub mod qp;

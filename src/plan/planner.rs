@@ -15,6 +15,7 @@
 //! hold), which is finite by construction, is used. A non-finite plan is
 //! never returned.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use super::chomp::{ChompConfig, ChompReport, optimise, warm_start};
@@ -23,6 +24,7 @@ use super::costs::{
     TrajectoryShape,
 };
 use super::environment::StaticObstacles;
+use super::memo::{PlanMemo, PlannerId, Question};
 use super::obstacles::{HumanForecast, ObstacleConfig, PredictedObstacles};
 use super::qp::{QpConfig, QpObstacles, QpOutcome, QpReport, default_constraints, refine};
 use super::{
@@ -90,6 +92,13 @@ impl PlanInput {
             forecasts: Ok(Vec::new()),
             fallback: Ok(Vec::new()),
         }
+    }
+
+    /// Whether the input is blind: no forecasts for the plan or for its
+    /// fallback.
+    pub fn is_blind(&self) -> bool {
+        matches!(&self.forecasts, Ok(f) if f.is_empty())
+            && matches!(&self.fallback, Ok(f) if f.is_empty())
     }
 }
 
@@ -194,6 +203,8 @@ pub struct Planner {
     environment: StaticObstacles,
     previous: Option<Plan>,
     last_q: Vec<f64>,
+    /// Where blind answers are shared, and this planner's id there.
+    memo: Option<(Arc<PlanMemo>, PlannerId)>,
 }
 
 struct Attempt {
@@ -275,6 +286,7 @@ impl Planner {
             environment: StaticObstacles::none(),
             previous: None,
             last_q,
+            memo: None,
         })
     }
 
@@ -282,6 +294,19 @@ impl Planner {
     /// table): every plan, of every condition and fallback, avoids them.
     pub fn with_environment(mut self, environment: StaticObstacles) -> Self {
         self.environment = environment;
+        self
+    }
+
+    /// Shares this planner's blind answers through `memo` (see
+    /// [`super::memo`]) when its budgets are iteration counts; with a time
+    /// budget the answers depend on the machine, and nothing is shared.
+    /// Call it last: the planner's arm, configuration and cell as they are
+    /// now identify it there.
+    pub fn with_memo(mut self, memo: Arc<PlanMemo>) -> Self {
+        if self.config.chomp.time_budget.is_none() && self.config.qp.time_limit.is_none() {
+            let description = format!("{:?}", (&self.robot, &self.config, &self.environment));
+            self.memo = memo.planner_id(description).map(|id| (memo, id));
+        }
         self
     }
 
@@ -453,6 +478,36 @@ impl Planner {
     /// Plans from `state` toward `goal` against `input`. Never fails: any
     /// problem becomes a fallback plan, and the reason is reported.
     pub fn plan(&mut self, state: &RobotState, goal: &[f64], input: &PlanInput) -> PlanOutcome {
+        let shared = match &self.memo {
+            Some((memo, id)) if input.is_blind() => {
+                let question =
+                    Question::new(*id, state, goal, &self.last_q, self.previous.as_ref());
+                if let Some(outcome) = memo.lookup(&question) {
+                    self.adopt(&outcome.plan);
+                    return outcome;
+                }
+                Some((memo.clone(), question))
+            }
+            _ => None,
+        };
+        let outcome = self.plan_afresh(state, goal, input);
+        if let Some((memo, question)) = shared {
+            memo.keep(question, &outcome);
+        }
+        outcome
+    }
+
+    /// The plan's warm start and hold pose for the next replan.
+    fn adopt(&mut self, plan: &Plan) {
+        debug_assert!(plan.is_finite());
+        if plan.is_finite() {
+            self.last_q = plan.q[0].clone();
+        }
+        self.previous = (plan.source != PlanSource::ProtectiveStop).then(|| plan.clone());
+    }
+
+    /// [`Planner::plan`] computed, not looked up.
+    fn plan_afresh(&mut self, state: &RobotState, goal: &[f64], input: &PlanInput) -> PlanOutcome {
         let start = Instant::now();
         let mut chomp_ms = 0.0;
         let mut qp_ms = 0.0;
@@ -497,11 +552,7 @@ impl Planner {
                 }
             },
         };
-        debug_assert!(plan.is_finite());
-        if plan.is_finite() {
-            self.last_q = plan.q[0].clone();
-        }
-        self.previous = (plan.source != PlanSource::ProtectiveStop).then(|| plan.clone());
+        self.adopt(&plan);
         PlanOutcome {
             plan,
             umd_rejected,

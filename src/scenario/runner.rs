@@ -28,6 +28,7 @@ use super::speed_profile::{Lookahead, SpeedProfile};
 use super::tally::{EpisodeEnd, EpisodeTally, ReplanTally};
 use super::task::TaskTracker;
 use crate::motion::Motion;
+use crate::plan::memo::PlanMemo;
 use crate::plan::{MotorGuard, Plan, PlanOutcome, Planner, QpOutcome, RobotState, StaticObstacles};
 use crate::predict::fmp::LearnedPredictor;
 use crate::predict::registry::load_learned;
@@ -41,10 +42,13 @@ use crate::sim::{Monitor, SsmParams, World};
 pub use super::observer::OBSERVED_FRAMES;
 pub use super::scene::human_motion;
 
-/// Shared state of many episodes: the data folder and the loaded models.
+/// Shared state of many episodes: the data folder, the loaded models and
+/// the blind plans.
 pub struct RunContext {
     data: Option<PathBuf>,
     models: Mutex<HashMap<PathBuf, Arc<LearnedPredictor>>>,
+    /// The blind plans the episodes share ([`crate::plan::memo`]).
+    plans: Arc<PlanMemo>,
 }
 
 impl RunContext {
@@ -54,7 +58,13 @@ impl RunContext {
         RunContext {
             data,
             models: Mutex::new(HashMap::new()),
+            plans: Arc::new(PlanMemo::default()),
         }
+    }
+
+    /// The memo of blind plans the episodes run in this context share.
+    pub fn plans(&self) -> &Arc<PlanMemo> {
+        &self.plans
     }
 
     pub(super) fn model(&self, path: &Path) -> Result<Arc<LearnedPredictor>, String> {
@@ -277,7 +287,8 @@ impl<'a> EpisodeLoop<'a> {
         let robot = ProxyArm::new(&arm.model, arm.base).or_run_error(Source::Planner, name)?;
         let planner = Planner::new(robot, config)
             .or_run_error(Source::Planner, name)?
-            .with_environment(static_obstacles);
+            .with_environment(static_obstacles)
+            .with_memo(ctx.plans().clone());
         let (forecaster, warnings) = forecaster(spec, condition, lambda, fallback, ctx)?;
         let forecaster = match shared {
             Some(s) => forecaster.with_memo(s.predictions()),

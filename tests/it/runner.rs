@@ -118,6 +118,40 @@ fn an_encounters_conditions_sharing_their_work_give_the_episodes_they_give_alone
 }
 
 #[test]
+fn blind_episodes_sharing_their_plans_give_the_episodes_they_give_alone() {
+    let spec = Arc::new(demo(4.0));
+    let shared = RunContext::new(None);
+    let mut asked = 0;
+    for c in [Condition::None, Condition::Reactive] {
+        for seed in [1, 2] {
+            let e = Episode::new(spec.clone(), c, seed);
+            let with_others = run_episode(&e, &shared, &EpisodeOptions::default()).unwrap();
+            let alone =
+                run_episode(&e, &RunContext::new(None), &EpisodeOptions::default()).unwrap();
+            assert_eq!(
+                deterministic_part(&with_others),
+                deterministic_part(&alone),
+                "{c} seed {seed}"
+            );
+            asked += with_others.replans as u64;
+        }
+    }
+    let (hits, misses) = shared.plans().counts();
+    assert_eq!(
+        hits + misses,
+        asked,
+        "every blind replan asks the memo once"
+    );
+    // `none` ignores the person, so its second seed asks only what the first
+    // asked.
+    assert!(hits * 4 >= asked, "{hits} hits of {asked}");
+    // A condition that plans against forecasts asks the memo nothing.
+    let e = Episode::new(spec.clone(), Condition::ConstantVelocity, 1);
+    run_episode(&e, &shared, &EpisodeOptions::default()).unwrap();
+    assert_eq!(shared.plans().counts(), (hits, misses));
+}
+
+#[test]
 fn ignoring_the_person_collides_and_planning_around_the_true_future_does_not() {
     let spec = demo(8.0);
     let none = episode(&spec, Condition::None, 1, &EpisodeOptions::default());
