@@ -32,3 +32,4 @@ mod scenario_spec;
 mod shield;
 mod sim;
 mod synthetic_humans;
+mod tools;
