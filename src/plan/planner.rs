@@ -294,14 +294,18 @@ impl Planner {
     /// table): every plan, of every condition and fallback, avoids them.
     pub fn with_environment(mut self, environment: StaticObstacles) -> Self {
         self.environment = environment;
-        self
+        // A memo knows the planner by its cell too: register it anew.
+        match self.memo.take() {
+            Some((memo, _)) => self.with_memo(memo),
+            None => self,
+        }
     }
 
     /// Shares this planner's blind answers through `memo` (see
     /// [`super::memo`]) when its budgets are iteration counts; with a time
     /// budget the answers depend on the machine, and nothing is shared.
-    /// Call it last: the planner's arm, configuration and cell as they are
-    /// now identify it there.
+    /// The planner's arm, configuration and cell identify it there (a later
+    /// [`Planner::with_environment`] registers it anew).
     pub fn with_memo(mut self, memo: Arc<PlanMemo>) -> Self {
         if self.config.chomp.time_budget.is_none() && self.config.qp.time_limit.is_none() {
             let description = format!("{:?}", (&self.robot, &self.config, &self.environment));

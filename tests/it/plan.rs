@@ -805,3 +805,48 @@ fn the_table_is_an_obstacle_to_chomp_and_the_qp() {
         "the table alone never makes the QP infeasible"
     );
 }
+
+#[test]
+fn a_shared_memo_answers_only_the_planner_that_asked_before() {
+    use safehri::plan::memo::PlanMemo;
+    use std::sync::Arc;
+    let robot = panda();
+    let (a, b) = start_goal();
+    let state = RobotState {
+        q: a,
+        qd: vec![0.0; 7],
+        time: 0.0,
+    };
+    let table = StaticObstacles {
+        shapes: vec![StaticObstacle {
+            name: "table/top".into(),
+            pose: Isometry3::translation(0.0, 0.0, -0.02),
+            shape: StaticShape::Cuboid {
+                half: Vector3::new(0.6, 0.4, 0.02),
+            },
+        }],
+    };
+    let memo = Arc::new(PlanMemo::default());
+    let fresh = || Planner::new(robot.clone(), PlannerConfig::default()).unwrap();
+    // The cell given after the memo: the planner is known by it all the same.
+    let mut first = fresh()
+        .with_memo(memo.clone())
+        .with_environment(table.clone());
+    let asked = first.plan(&state, &b, &PlanInput::blind());
+    assert_eq!(memo.counts(), (0, 1));
+    let mut same = fresh().with_environment(table).with_memo(memo.clone());
+    let answered = same.plan(&state, &b, &PlanInput::blind());
+    assert_eq!(memo.counts(), (1, 1));
+    assert_eq!(answered.plan, asked.plan);
+    // Without the table it is another planner, and plans for itself.
+    let mut other = fresh().with_memo(memo.clone());
+    other.plan(&state, &b, &PlanInput::blind());
+    assert_eq!(memo.counts(), (1, 2));
+    // Its next question starts from its own warm start: a miss again.
+    let later = RobotState {
+        time: 0.2,
+        ..state.clone()
+    };
+    other.plan(&later, &b, &PlanInput::blind());
+    assert_eq!(memo.counts(), (1, 3));
+}
