@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod experiment;
 pub mod io;
+pub mod memo;
 pub mod motion;
 pub mod plan;
 pub mod predict;

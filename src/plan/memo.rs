@@ -15,12 +15,12 @@
 //! Only planners whose budgets are iteration counts take part: a time
 //! budget makes the answer depend on the machine's speed.
 
-use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::sync::Mutex;
 
 use super::planner::PlanOutcome;
 use super::{Plan, PlanSource, RobotState};
+use crate::memo::ExactMemo;
 
 /// What the memo keeps by default: a blind question and its answer take
 /// about 4 kB (50 waypoints of a 7-joint arm), so this is some 60,000
@@ -29,28 +29,17 @@ pub const DEFAULT_CAPACITY_BYTES: usize = 256 << 20;
 
 /// Blind plans already computed, keyed by the exact question.
 pub struct PlanMemo {
-    capacity_bytes: usize,
-    state: Mutex<MemoState>,
-}
-
-#[derive(Default)]
-struct MemoState {
     /// The planners seen (their full description), by index.
-    planners: Vec<String>,
-    /// Entries by the hash of their question; a bucket holds the rare collisions.
-    entries: HashMap<u64, Vec<(Question, PlanOutcome)>>,
-    bytes: usize,
-    hits: u64,
-    misses: u64,
+    planners: Mutex<Vec<String>>,
+    answers: ExactMemo<Question, PlanOutcome>,
 }
 
 impl std::fmt::Debug for PlanMemo {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let (hits, misses) = self.counts();
+        let planners = self.planners.lock().map_or(0, |p| p.len());
         f.debug_struct("PlanMemo")
-            .field("capacity_bytes", &self.capacity_bytes)
-            .field("hits", &hits)
-            .field("misses", &misses)
+            .field("planners", &planners)
+            .field("answers", &self.answers)
             .finish()
     }
 }
@@ -133,20 +122,20 @@ impl PlanMemo {
     /// (past it, new answers are computed and returned but not kept).
     pub fn new(capacity_bytes: usize) -> Self {
         PlanMemo {
-            capacity_bytes,
-            state: Mutex::new(MemoState::default()),
+            planners: Mutex::new(Vec::new()),
+            answers: ExactMemo::new(capacity_bytes),
         }
     }
 
     /// The id of the planner `description` describes completely (its arm,
     /// configuration and cell): equal descriptions get the same id.
     pub fn planner_id(&self, description: String) -> Option<PlannerId> {
-        let mut state = self.state.lock().ok()?;
-        let at = match state.planners.iter().position(|d| *d == description) {
+        let mut planners = self.planners.lock().ok()?;
+        let at = match planners.iter().position(|d| *d == description) {
             Some(at) => at,
             None => {
-                state.planners.push(description);
-                state.planners.len() - 1
+                planners.push(description);
+                planners.len() - 1
             }
         };
         Some(PlannerId(at))
@@ -154,42 +143,19 @@ impl PlanMemo {
 
     /// The outcome of `question`, if it was asked before.
     pub fn lookup(&self, question: &Question) -> Option<PlanOutcome> {
-        let mut state = self.state.lock().ok()?;
-        let found = state
-            .entries
-            .get(&question.hash_key())?
-            .iter()
-            .find(|(q, _)| q == question)
-            .map(|(_, o)| o.clone())?;
-        state.hits += 1;
-        Some(found)
+        self.answers.lookup(question.hash_key(), |q| q == question)
     }
 
     /// Keeps `outcome` as the answer to `question` (unless the memo is full
     /// or another worker kept it first).
     pub fn keep(&self, question: Question, outcome: &PlanOutcome) {
-        let Ok(mut state) = self.state.lock() else {
-            return;
-        };
-        state.misses += 1;
-        let bytes = entry_bytes(&question, outcome);
-        if state.bytes + bytes > self.capacity_bytes {
-            return;
-        }
-        let bucket = state.entries.entry(question.hash_key()).or_default();
-        if bucket.iter().any(|(q, _)| *q == question) {
-            return;
-        }
-        bucket.push((question, outcome.clone()));
-        state.bytes += bytes;
+        let (hash, bytes) = (question.hash_key(), entry_bytes(&question, outcome));
+        self.answers.keep(hash, question, outcome.clone(), bytes);
     }
 
     /// `(hits, misses)` so far.
     pub fn counts(&self) -> (u64, u64) {
-        self.state
-            .lock()
-            .map(|s| (s.hits, s.misses))
-            .unwrap_or((0, 0))
+        self.answers.counts()
     }
 }
 

@@ -10,12 +10,12 @@
 //! prediction computed the first time, bit for bit, and with the time that
 //! computation took, so that latency figures still measure the model.
 
-use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Instant;
 
 use super::{PredictError, PredictRequest, Prediction, Predictor};
+use crate::memo::ExactMemo;
 use crate::motion::Motion;
 
 /// What the memo keeps by default: about 6 encounters' worth of 32-sample
@@ -24,54 +24,38 @@ use crate::motion::Motion;
 pub const DEFAULT_CAPACITY_BYTES: usize = 512 << 20;
 
 /// Predictions already computed, keyed by the exact question.
+#[derive(Debug)]
 pub struct PredictionMemo {
-    capacity_bytes: usize,
-    state: Mutex<MemoState>,
+    answers: ExactMemo<Question, (Arc<Vec<Prediction>>, f64)>,
 }
 
-#[derive(Default)]
-struct MemoState {
-    /// Entries by the hash of their key; a bucket holds the rare collisions.
-    entries: HashMap<u64, Vec<Entry>>,
-    bytes: usize,
-    hits: u64,
-    misses: u64,
-}
-
-struct Entry {
+/// A question put to a model: the model, the observations and the requests.
+struct Question {
     model: Arc<dyn Predictor>,
     observed: Vec<Motion>,
     requests: Vec<PredictRequest>,
-    predictions: Arc<Vec<Prediction>>,
-    compute_ms: f64,
 }
 
-impl Entry {
-    fn answers(
-        &self,
-        model: &Arc<dyn Predictor>,
-        observed: &[Motion],
-        requests: &[PredictRequest],
-    ) -> bool {
-        Arc::ptr_eq(&self.model, model)
-            && self.requests == requests
-            && self.observed.len() == observed.len()
-            && self
-                .observed
-                .iter()
-                .zip(observed)
-                .all(|(a, b)| same_bits(a, b))
-    }
+/// Whether `q` is this question: the same model, bit-identical
+/// observations and equal requests.
+fn asks(
+    q: &Question,
+    model: &Arc<dyn Predictor>,
+    observed: &[Motion],
+    requests: &[PredictRequest],
+) -> bool {
+    Arc::ptr_eq(&q.model, model)
+        && q.requests == requests
+        && q.observed.len() == observed.len()
+        && q.observed
+            .iter()
+            .zip(observed)
+            .all(|(a, b)| same_bits(a, b))
 }
 
-impl std::fmt::Debug for PredictionMemo {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let (hits, misses) = self.counts();
-        f.debug_struct("PredictionMemo")
-            .field("capacity_bytes", &self.capacity_bytes)
-            .field("hits", &hits)
-            .field("misses", &misses)
-            .finish()
+impl PartialEq for Question {
+    fn eq(&self, other: &Question) -> bool {
+        asks(self, &other.model, &other.observed, &other.requests)
     }
 }
 
@@ -86,8 +70,7 @@ impl PredictionMemo {
     /// (past it, new answers are computed and returned but not kept).
     pub fn new(capacity_bytes: usize) -> Self {
         PredictionMemo {
-            capacity_bytes,
-            state: Mutex::new(MemoState::default()),
+            answers: ExactMemo::new(capacity_bytes),
         }
     }
 
@@ -102,7 +85,8 @@ impl PredictionMemo {
         requests: &[PredictRequest],
     ) -> Result<(Arc<Vec<Prediction>>, f64), PredictError> {
         let key = key_hash(model, observed, requests);
-        if let Some(found) = self.lookup(key, model, observed, requests) {
+        let is_it = |q: &Question| asks(q, model, observed, requests);
+        if let Some(found) = self.answers.lookup(key, is_it) {
             return Ok(found);
         }
         let start = Instant::now();
@@ -110,46 +94,19 @@ impl PredictionMemo {
         let compute_ms = start.elapsed().as_secs_f64() * 1e3;
         let bytes =
             size_of_predictions(&predictions) + observed.iter().map(motion_bytes).sum::<usize>();
-        if let Ok(mut state) = self.state.lock() {
-            state.misses += 1;
-            if state.bytes + bytes <= self.capacity_bytes {
-                state.bytes += bytes;
-                state.entries.entry(key).or_default().push(Entry {
-                    model: model.clone(),
-                    observed: observed.to_vec(),
-                    requests: requests.to_vec(),
-                    predictions: predictions.clone(),
-                    compute_ms,
-                });
-            }
-        }
+        let question = Question {
+            model: model.clone(),
+            observed: observed.to_vec(),
+            requests: requests.to_vec(),
+        };
+        self.answers
+            .keep(key, question, (predictions.clone(), compute_ms), bytes);
         Ok((predictions, compute_ms))
     }
 
     /// `(hits, misses)` so far.
     pub fn counts(&self) -> (u64, u64) {
-        self.state
-            .lock()
-            .map(|s| (s.hits, s.misses))
-            .unwrap_or((0, 0))
-    }
-
-    fn lookup(
-        &self,
-        key: u64,
-        model: &Arc<dyn Predictor>,
-        observed: &[Motion],
-        requests: &[PredictRequest],
-    ) -> Option<(Arc<Vec<Prediction>>, f64)> {
-        let mut state = self.state.lock().ok()?;
-        let found = state
-            .entries
-            .get(&key)?
-            .iter()
-            .find(|e| e.answers(model, observed, requests))
-            .map(|e| (e.predictions.clone(), e.compute_ms))?;
-        state.hits += 1;
-        Some(found)
+        self.answers.counts()
     }
 }
 

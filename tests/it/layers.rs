@@ -9,11 +9,13 @@ use std::path::{Path, PathBuf};
 fn allowed() -> BTreeMap<&'static str, &'static [&'static str]> {
     BTreeMap::from([
         ("io", &[][..]),
+        // The exact-answer memo under the prediction and plan memos.
+        ("memo", &[][..]),
         ("motion", &["io"][..]),
         ("robot", &["io"][..]),
-        ("predict", &["motion", "io"][..]),
+        ("predict", &["motion", "io", "memo"][..]),
         ("sim", &["robot", "motion", "io"][..]),
-        ("plan", &["predict", "robot", "motion", "io"][..]),
+        ("plan", &["predict", "robot", "motion", "io", "memo"][..]),
         (
             "record",
             &["sim", "plan", "predict", "robot", "motion", "io"][..],
